@@ -1,0 +1,48 @@
+# hexleg: `make lab` opens the course, `make test` runs every test, `make bench` measures speed.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-from-environment.txt
+PURELIB = $(shell $(BIN)/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
+# Deterministic notebook outputs (sympy orders some terms by hash).
+export PYTHONHASHSEED := 0
+export MPLBACKEND := Agg
+
+NOTEBOOKS := $(sort $(wildcard notebooks/[0-9][0-9]-*.ipynb))
+NB ?= $(NOTEBOOKS)
+PYTEST_ARGS ?=
+
+.PHONY: venv lab test bench notebooks site clean
+
+# The venv is rebuilt only when environment.txt changes; the .pth line makes
+# `import hexleg_utils` work from any notebook, kernel or test run in this venv.
+$(STAMP): environment.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet -r environment.txt
+	touch $(STAMP)
+
+venv: $(STAMP)
+	@echo "$(CURDIR)" > "$(PURELIB)/hexleg.pth"
+
+lab: venv
+	$(BIN)/jupyter lab --notebook-dir=notebooks --ServerApp.ip=127.0.0.1
+
+test: venv
+	$(BIN)/python -m pytest -p no:cacheprovider \
+	  --doctest-modules hexleg_utils.py tests \
+	  --nbval notebooks --nbval-current-env --nbval-cell-timeout=300 \
+	  --nbval-sanitize-with tests/sanitize.cfg $(PYTEST_ARGS)
+
+bench: venv
+	$(BIN)/python tests/bench.py
+
+# Re-run notebooks top to bottom in a fresh kernel and store their outputs
+# (what nbval compares against). `make notebooks NB=notebooks/03-jacobian.ipynb` for one.
+notebooks: venv
+	cd notebooks && for nb in $(notdir $(NB)); do \
+	  ../$(BIN)/jupyter nbconvert --to notebook --execute --inplace \
+	    --ExecutePreprocessor.timeout=600 --ExecutePreprocessor.kernel_name=python3 "$$nb" || exit 1; \
+	done
+
+clean:
+	rm -rf build
