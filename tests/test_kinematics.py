@@ -1,0 +1,237 @@
+"""Tests of the helper's kinematics core: DH table, symbolic T and J, numeric fk/jacobian, closed-form ik.
+
+Every numeric result is checked against a second, independent computation:
+plain sympy.simplify, a NumPy DH chain written from the convention (not from
+the symbolic result), finite differences, or the forward map itself.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import hexleg_utils as hu
+
+
+def random_table(rng, n=3):
+    return hu.DHTable(a=rng.uniform(0, 150, n), alpha=rng.uniform(-math.pi, math.pi, n),
+                      d=rng.uniform(-80, 80, n))
+
+
+def numpy_dh_chain(q, table):
+    """Frames 0..n of one configuration, multiplied out from Rz Tz Tx Rx in NumPy: an independent path."""
+    def rz(t):
+        c, s = math.cos(t), math.sin(t)
+        return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+    def rx(t):
+        c, s = math.cos(t), math.sin(t)
+        return np.array([[1.0, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
+
+    def trans(x, y, z):
+        m = np.eye(4)
+        m[:3, 3] = x, y, z
+        return m
+
+    T = [np.eye(4)]
+    for qi, a, al, d in zip(q, table.a, table.alpha, table.d):
+        T.append(T[-1] @ rz(qi) @ trans(0, 0, d) @ trans(a, 0, 0) @ rx(al))
+    return np.array(T)
+
+
+def numpy_geometric_jacobian(q, table):
+    T = numpy_dh_chain(q, table)
+    o_n = T[-1][:3, 3]
+    cols = [np.concatenate([np.cross(Ti[:3, 2], o_n - Ti[:3, 3]), Ti[:3, 2]]) for Ti in T[:-1]]
+    return np.array(cols).T
+
+
+# ------------------------------------------------------------------- DH table
+
+@pytest.mark.parametrize("kwargs, words", [
+    (dict(a=(50, 100), alpha=(0, 0, 0)), "equal lengths"),
+    (dict(a=(50, float("nan"), 100), alpha=(0, 0, 0)), "finite"),
+    (dict(a=(50, 100, 100), alpha=(0, float("inf"), 0)), "finite"),
+    (dict(a=(50, -100, 100), alpha=(0, 0, 0)), ">= 0"),
+    (dict(a=(50, 100, 100), alpha=(0, 4.0, 0)), "[-pi, pi]"),
+    (dict(a=(), alpha=()), "at least one joint"),
+    (dict(a=("x", 1, 2), alpha=(0, 0, 0)), "sequence of numbers"),
+])
+def test_dhtable_rejects_bad_tables_with_a_message_naming_the_problem(kwargs, words):
+    with pytest.raises(ValueError) as info:
+        hu.DHTable(**kwargs)
+    assert words in str(info.value)
+
+
+def test_dhtable_is_frozen_and_hashable():
+    with pytest.raises(AttributeError):
+        hu.LEG.a = (1, 2, 3)
+    assert hash(hu.LEG) == hash(hu.DHTable(a=[50, 100, 100], alpha=[-math.pi / 2, 0, 0]))
+
+
+# ------------------------------------------------------------------- symbolic
+
+def test_fast_simplification_equals_plain_sympy_simplify():
+    q, a, _ = hu.dh_symbols(3)
+    raw = sp.eye(4)
+    for i in range(3):
+        raw = raw * hu.dh_transform(q[i], 0, a[i], hu.exact_angle(hu.LEG.alpha[i]))
+    fast = hu.symbolic_transforms()[-1]
+    assert (raw - fast).applyfunc(sp.simplify) == sp.zeros(4)
+
+
+def test_symbolic_results_are_compact_and_exact():
+    T3 = hu.symbolic_transforms()[-1]
+    J = hu.symbolic_jacobian()
+    for M in (T3, J):
+        assert not M.atoms(sp.Float), "twists must be exact multiples of pi"
+        assert not any(p.exp == 2 for p in M.atoms(sp.Pow)), "no sin^2 / cos^2 left over"
+    q1, q2, q3 = hu.dh_symbols(3)[0]
+    assert sp.cos(q2 + q3) in T3.atoms(sp.cos)
+    # no larger than what sympy's full trigsimp makes of the same matrix
+    assert sp.count_ops(J) <= sp.count_ops(sp.trigsimp(J))
+
+
+def test_symbolic_jacobian_columns_are_z_cross_o_over_z():
+    Ts = hu.symbolic_transforms()
+    J = hu.symbolic_jacobian()
+    o3 = Ts[-1][:3, 3]
+    z = [sp.Matrix([0, 0, 1])] + [T[:3, 2] for T in Ts[:-1]]
+    o = [sp.zeros(3, 1)] + [T[:3, 3] for T in Ts[:-1]]
+    for i in range(3):
+        col = sp.Matrix.vstack(z[i].cross(o3 - o[i]), z[i])
+        assert (col - J[:, i]).applyfunc(sp.simplify) == sp.zeros(6, 1)
+
+
+def test_symbolic_jacobian_linear_part_is_the_derivative_of_the_foot_position():
+    q = hu.dh_symbols(3)[0]
+    o3 = hu.symbolic_transforms()[-1][:3, 3]
+    assert (o3.jacobian(q) - hu.symbolic_jacobian()[:3, :]).applyfunc(sp.simplify) == sp.zeros(3)
+
+
+# -------------------------------------------------------------------- numeric
+
+def test_fk_and_jacobian_match_the_symbolic_matrices_evaluated_by_sympy(rng_seed):
+    rng = np.random.default_rng(rng_seed)
+    q_sym, a_sym, _ = hu.dh_symbols(3)
+    T3, J = hu.symbolic_transforms()[-1], hu.symbolic_jacobian()
+    for q in rng.uniform(-math.pi, math.pi, (5, 3)):
+        subs = dict(zip(q_sym, q)) | dict(zip(a_sym, hu.LEG.a))
+        np.testing.assert_allclose(hu.fk(q), np.array(T3[:3, 3].evalf(subs=subs), float).ravel(), atol=1e-9)
+        np.testing.assert_allclose(hu.jacobian(q), np.array(J.evalf(subs=subs), float), atol=1e-9)
+
+
+def test_fk_and_jacobian_match_an_independent_numpy_dh_chain_for_random_tables(rng_seed):
+    # 1e-9 mm: both are double-precision evaluations of the same products, at lengths ~100 mm
+    rng = np.random.default_rng(rng_seed)
+    for _ in range(6):
+        table = random_table(rng, n=int(rng.integers(1, 5)))
+        qs = rng.uniform(-math.pi, math.pi, (20, table.n))
+        got_frames, got_J = hu.frames(qs, table), hu.jacobian(qs, table)
+        for k, q in enumerate(qs):
+            np.testing.assert_allclose(got_frames[k], numpy_dh_chain(q, table), atol=1e-9)
+            np.testing.assert_allclose(got_J[k], numpy_geometric_jacobian(q, table), atol=1e-9)
+
+
+def test_jacobian_matches_central_finite_differences_of_fk(rng_seed):
+    # central differences with h = 1e-6 rad: truncation ~h^2 * 250 mm, rounding ~1e-16 * 250 / h,
+    # both far below 1e-6 mm/rad
+    rng = np.random.default_rng(rng_seed)
+    q = rng.uniform(-math.pi, math.pi, (200, 3))
+    h = 1e-6
+    fd = np.stack([(hu.fk(q + h * e) - hu.fk(q - h * e)) / (2 * h) for e in np.eye(3)], axis=-1)
+    np.testing.assert_allclose(hu.jacobian(q)[:, :3, :], fd, atol=1e-6)
+
+
+def test_jacobian_angular_part_matches_the_derivative_of_the_foot_rotation(rng_seed):
+    rng = np.random.default_rng(rng_seed)
+    h = 1e-6
+    for q in rng.uniform(-math.pi, math.pi, (20, 3)):
+        R = hu.frames(q)[-1, :3, :3]
+        for i, e in enumerate(np.eye(3)):
+            dR = (hu.frames(q + h * e)[-1, :3, :3] - hu.frames(q - h * e)[-1, :3, :3]) / (2 * h)
+            W = dR @ R.T   # skew matrix of the angular velocity per unit joint rate
+            omega = np.array([W[2, 1], W[0, 2], W[1, 0]])
+            np.testing.assert_allclose(hu.jacobian(q)[3:, i], omega, atol=1e-7)
+
+
+def test_numeric_functions_accept_any_leading_batch_shape(rng_seed):
+    q = np.random.default_rng(rng_seed).uniform(-3, 3, (2, 4, 3))
+    assert hu.fk(q).shape == (2, 4, 3)
+    assert hu.jacobian(q).shape == (2, 4, 6, 3)
+    assert hu.frames(q).shape == (2, 4, 4, 4, 4)
+    np.testing.assert_array_equal(hu.fk(q)[1, 2], hu.fk(q[1, 2]))
+    np.testing.assert_array_equal(hu.jacobian(q)[1, 3], hu.jacobian(q[1, 3]))
+
+
+@pytest.mark.parametrize("q, words", [
+    ([0.0, float("nan"), 0.0], "finite"),
+    ([0.0, 0.0], r"shape \(\.\.\., 3\)"),
+    (0.5, r"shape \(\.\.\., 3\)"),
+])
+def test_numeric_functions_reject_bad_joint_angles(q, words):
+    for f in (hu.fk, hu.jacobian, hu.frames):
+        with pytest.raises(ValueError, match=words):
+            f(q)
+
+
+# ------------------------------------------------------------------------- IK
+
+def sample_workspace(rng, n, knee):
+    """Joint samples whose foot lies in front of the hip (the branch ik returns), away from singularities."""
+    q = rng.uniform([-math.pi, -math.pi, 0.02], [math.pi, math.pi, math.pi - 0.02], (n, 3))
+    if knee == "down":
+        q[:, 2] *= -1
+    a1, a2, a3 = hu.LEG.a
+    reach = a1 + a2 * np.cos(q[:, 1]) + a3 * np.cos(q[:, 1] + q[:, 2])
+    return q[reach > 1.0]
+
+
+@pytest.mark.parametrize("knee", ["up", "down"])
+def test_ik_inverts_fk_over_the_workspace_on_both_knee_branches(rng_seed, knee):
+    rng = np.random.default_rng(rng_seed)
+    q = sample_workspace(rng, 5000, knee)
+    assert len(q) > 1000
+    q_back = hu.ik(hu.fk(q), knee=knee)
+    # same joint angles, modulo 2 pi (the closed form returns angles in (-pi, pi])
+    np.testing.assert_allclose(np.angle(np.exp(1j * (q_back - q))), 0, atol=1e-7)
+    # and the same foot position: fk(ik(p)) = p
+    np.testing.assert_allclose(hu.fk(q_back), hu.fk(q), atol=1e-9)
+    assert np.all(q_back[:, 2] >= 0) if knee == "up" else np.all(q_back[:, 2] <= 0)
+
+
+def test_knee_up_puts_the_knee_above_the_hip_foot_line():
+    p = np.array([[130.0, 40.0, -90.0], [160.0, -60.0, -70.0], [90.0, 0.0, -120.0], [120.0, 0.0, 60.0]])
+    for knee, sign in (("up", 1), ("down", -1)):
+        q = hu.ik(p, knee=knee)
+        F = hu.frames(q)
+        u = np.stack([np.cos(q[:, 0]), np.sin(q[:, 0])], axis=-1)   # the coxa direction, horizontal
+        rel_knee, rel_foot = F[:, 2, :3, 3] - F[:, 1, :3, 3], F[:, 3, :3, 3] - F[:, 1, :3, 3]
+        r_k, z_k = np.sum(rel_knee[:, :2] * u, axis=1), rel_knee[:, 2]
+        r_f, z_f = np.sum(rel_foot[:, :2] * u, axis=1), rel_foot[:, 2]
+        # in the leg plane (r out along the coxa, z up): the knee is left of the line joint 2 -> foot
+        assert np.all(sign * (r_f * z_k - z_f * r_k) > 0), knee
+
+
+@pytest.mark.parametrize("p, words", [
+    ([400.0, 0.0, 0.0], "out of reach.*reaches 0.0 to 200.0 mm"),
+    ([np.nan, 0.0, 0.0], "not finite"),
+    ([100.0, 0.0], r"shape \(\.\.\., 3\)"),
+])
+def test_ik_rejects_bad_targets_naming_the_target_and_the_range(p, words):
+    with pytest.raises(ValueError, match=words):
+        hu.ik(p)
+
+
+def test_ik_names_the_first_unreachable_target_in_a_batch():
+    p = np.array([[150.0, 0, -100], [150.0, 0, -100], [900.0, 0, 0]])
+    with pytest.raises(ValueError, match=r"p\[\(2,\)\] = \[900.0, 0.0, 0.0\]"):
+        hu.ik(p)
+
+
+def test_ik_rejects_unknown_knee_and_tables_without_a_closed_form():
+    with pytest.raises(ValueError, match="'up' or 'down'"):
+        hu.ik([150, 0, -100], knee="sideways")
+    with pytest.raises(ValueError, match="closed form"):
+        hu.ik([150, 0, -100], table=hu.DHTable(a=(50, 100, 100), alpha=(0, 0, 0)))

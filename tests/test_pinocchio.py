@@ -1,0 +1,198 @@
+"""The leg as a Pinocchio model and a URDF (hexleg_utils Pinocchio section, notebook 04).
+
+Pinocchio is the second, independent way to compute the kinematics: it composes SE(3)
+placements in C++, the helper evaluates lambdified sympy products. Agreement for random
+DH tables (any a >= 0, alpha in [-pi, pi], d) means the DH -> Pinocchio mapping is right.
+"""
+
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import hexleg_utils as hu
+
+# Both sides are double-precision products of at most 4 rotations with lengths <= ~600 mm:
+# rounding is ~1e-13 mm (seen: < 1e-12). 1e-9 mm leaves three orders of margin and is still a
+# million times smaller than any modelling slip (a wrong d or a swapped alpha is >= mm-sized).
+TOL_MM = 1e-9
+TOL_ROT = 1e-12      # rotation entries (dimensionless), same reasoning
+N_TABLES = 16        # each new table costs ~0.1-0.4 s of sympy lambdify in hu.fk / hu.jacobian
+N_CONFIGS = 20
+
+
+def random_table(rng):
+    n = int(rng.integers(1, 5))
+    a = rng.uniform(0, 150, n)
+    d = rng.uniform(-100, 100, n)
+    # some rows with a = 0 or d = 0 exactly: the special cases of the mapping
+    a[rng.random(n) < 0.2] = 0.0
+    d[rng.random(n) < 0.3] = 0.0
+    d[a == 0] = np.where(d[a == 0] == 0, 40.0, d[a == 0])   # a = d = 0 has no solid (tested below)
+    return hu.DHTable(a=a, alpha=rng.uniform(-math.pi, math.pi, n), d=d)
+
+
+def pin_foot(model, data, foot, q):
+    """(frames 0..n as 4x4 in mm, foot Jacobian LOCAL_WORLD_ALIGNED with J_v in mm/rad)."""
+    n = model.nq
+    J = pin.computeFrameJacobian(model, data, q, foot, pin.LOCAL_WORLD_ALIGNED).reshape(6, n)
+    pin.updateFramePlacements(model, data)   # computeFrameJacobian ran forwardKinematics at q
+    T = np.array([data.oMf[model.getFrameId(f"frame{i}")].homogeneous for i in range(n + 1)])
+    T[:, :3, 3] /= hu.MM_TO_M
+    J = J.copy()
+    J[:3] /= hu.MM_TO_M
+    return T, J
+
+
+@pytest.fixture(scope="module")
+def tables(rng_seed):
+    rng = np.random.default_rng(rng_seed)
+    return [hu.LEG] + [random_table(rng) for _ in range(N_TABLES)]
+
+
+def test_pinocchio_model_matches_helper_frames_fk_and_jacobian_for_random_tables(tables, rng_seed):
+    rng = np.random.default_rng(rng_seed + 1)
+    for table in tables:
+        model, foot = hu.pinocchio_model(table)
+        data = model.createData()
+        Q = rng.uniform(-math.pi, math.pi, (N_CONFIGS, table.n))
+        T_hu, p_hu, J_hu = hu.frames(Q, table), hu.fk(Q, table), hu.jacobian(Q, table)
+        for k, q in enumerate(Q):
+            T, J = pin_foot(model, data, foot, q)
+            np.testing.assert_allclose(T[:, :3, :3], T_hu[k, :, :3, :3], rtol=0, atol=TOL_ROT, err_msg=str(table))
+            np.testing.assert_allclose(T[:, :3, 3], T_hu[k, :, :3, 3], rtol=0, atol=TOL_MM, err_msg=str(table))
+            np.testing.assert_allclose(data.oMf[foot].translation / hu.MM_TO_M, p_hu[k], rtol=0, atol=TOL_MM)
+            np.testing.assert_allclose(J[:3], J_hu[k, :3], rtol=0, atol=TOL_MM, err_msg=str(table))
+            np.testing.assert_allclose(J[3:], J_hu[k, 3:], rtol=0, atol=TOL_ROT, err_msg=str(table))
+
+
+def test_foot_frame_is_dh_frame_n_and_named_foot():
+    model, foot = hu.pinocchio_model()
+    assert model.frames[foot].name == "foot"
+    assert model.frames[foot].type == pin.FrameType.OP_FRAME
+    assert model.getFrameId("foot") == foot
+    data = model.createData()
+    q = np.array([0.3, -0.4, 1.1])
+    pin.framesForwardKinematics(model, data, q)
+    np.testing.assert_allclose(data.oMf[foot].homogeneous, data.oMf[model.getFrameId("frame3")].homogeneous)
+    np.testing.assert_allclose(data.oMf[foot].translation / hu.MM_TO_M, hu.fk(q), rtol=0, atol=TOL_MM)
+
+
+def test_link_inertias_equal_outer_minus_inner_cylinder(tables):
+    # second way: a tube is a solid cylinder minus its bore (pin.Inertia.FromCylinder, along z),
+    # turned so that z runs along the tube and moved to its midpoint
+    for table in tables:
+        model, _ = hu.pinocchio_model(table)
+        for i, solid in enumerate(hu.link_solids(table)):
+            a, d = table.a[i] * hu.MM_TO_M, table.d[i] * hu.MM_TO_M
+            length = math.hypot(a, d)
+            r_out = solid.diameter_mm / 2 * hu.MM_TO_M
+            r_in = r_out - solid.wall_mm * hu.MM_TO_M
+            rho = solid.density_kg_m3
+            tube = (pin.Inertia.FromCylinder(rho * math.pi * r_out ** 2 * length, r_out, length).matrix()
+                    - pin.Inertia.FromCylinder(rho * math.pi * r_in ** 2 * length, r_in, length).matrix())
+            placed = pin.SE3(pin.utils.rotate("y", math.atan2(a, d)), np.array([a, 0, d]) / 2)
+            expected = placed.dualAction @ tube @ placed.actionInverse   # spatial inertia moved into the body frame
+            scale = np.abs(expected).max()   # entries span 1e-6 (kg m^2) to 1e-2 (kg): compare on that scale
+            np.testing.assert_allclose(model.inertias[i + 1].matrix(), expected, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("which", [0, 1, 2, 3])
+def test_urdf_round_trip_gives_same_kinematics_and_inertias(tables, which, rng_seed):
+    table = tables[which]
+    model, foot = hu.pinocchio_model(table)
+    parsed = pin.buildModelFromXML(hu.to_urdf(table))
+    assert parsed.nq == model.nq == table.n
+    assert [parsed.names[j] for j in range(parsed.njoints)] == [model.names[j] for j in range(model.njoints)]
+    for j in range(1, model.njoints):
+        assert parsed.joints[j].shortname() == "JointModelRZ"
+        np.testing.assert_allclose(parsed.jointPlacements[j].homogeneous, model.jointPlacements[j].homogeneous,
+                                   rtol=0, atol=1e-15)   # rpy -> matrix in the parser: one rounding
+        np.testing.assert_allclose(parsed.inertias[j].matrix(), model.inertias[j].matrix(), rtol=1e-13, atol=1e-20)
+    np.testing.assert_allclose(parsed.lowerPositionLimit, model.lowerPositionLimit)
+    np.testing.assert_allclose(parsed.upperPositionLimit, model.upperPositionLimit)
+    pfoot = parsed.getFrameId("foot")
+    assert parsed.frames[pfoot].parentJoint == model.frames[foot].parentJoint == table.n
+    d1, d2 = model.createData(), parsed.createData()
+    for q in np.random.default_rng(rng_seed + which).uniform(-math.pi, math.pi, (20, table.n)):
+        pin.framesForwardKinematics(model, d1, q)
+        pin.framesForwardKinematics(parsed, d2, q)
+        np.testing.assert_allclose(d2.oMf[pfoot].homogeneous, d1.oMf[foot].homogeneous, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(pin.computeGeneralizedGravity(parsed, d2, q),
+                                   pin.computeGeneralizedGravity(model, d1, q), rtol=0, atol=1e-12)
+
+
+def test_urdf_is_well_formed_xml_with_a_chain_ending_in_foot():
+    root = ET.fromstring(hu.to_urdf())
+    assert root.tag == "robot" and root.get("name") == "hexleg"
+    links = [el.get("name") for el in root.findall("link")]
+    assert links == ["hip", "coxa", "femur", "tibia", "foot"]
+    joints = root.findall("joint")
+    assert [(j.get("name"), j.get("type")) for j in joints] == [
+        ("joint1", "revolute"), ("joint2", "revolute"), ("joint3", "revolute"), ("foot_joint", "fixed")]
+    chain = [(j.find("parent").get("link"), j.find("child").get("link")) for j in joints]
+    assert chain == list(zip(links[:-1], links[1:]))
+    for link in root.findall("link")[1:4]:
+        inertia = link.find("inertial/inertia")
+        assert float(link.find("inertial/mass").get("value")) > 0
+        I = np.array([[float(inertia.get(f"i{r}{c}" if f"i{r}{c}" in inertia.attrib else f"i{c}{r}"))
+                       for c in "xyz"] for r in "xyz"])
+        assert np.all(np.linalg.eigvalsh(I) > 0)           # physically valid: positive definite
+        colours = [tuple(float(x) for x in v.find("material/color").get("rgba").split()) for v in link.findall("visual")]
+        assert colours[0] == tuple(float(x) for x in
+                                   next(s for s in hu.LINK_SOLIDS if s.name == link.get("name")).rgba)
+
+
+def test_urdf_visuals_match_pinocchio_geometry(tables):
+    for table in tables[:3]:
+        ours = hu.pinocchio_geometry(table)
+        text = hu.to_urdf(table)   # the URDF geometry parser needs the URDF's own link frames
+        parsed = pin.buildGeomFromUrdfString(pin.buildModelFromXML(text), text, pin.GeometryType.VISUAL)
+        assert len(parsed.geometryObjects) == len(ours.geometryObjects) == 2 * table.n + 1
+
+        def key(g):   # (joint, colour, position) identifies each object in both models
+            return g.parentJoint, tuple(np.round(g.meshColor, 6)), tuple(np.round(g.placement.translation, 12))
+
+        a = sorted(ours.geometryObjects, key=key)
+        b = sorted(parsed.geometryObjects, key=key)
+        for g1, g2 in zip(a, b):
+            assert key(g1) == key(g2)
+            assert type(g1.geometry) is type(g2.geometry)
+            np.testing.assert_allclose(g1.placement.homogeneous, g2.placement.homogeneous, rtol=0, atol=1e-12)
+
+
+def test_geometry_objects_have_the_solids_colours():
+    geom = hu.pinocchio_geometry()
+    colour = {g.name: tuple(g.meshColor) for g in geom.geometryObjects}
+    for s in hu.LINK_SOLIDS:
+        assert colour[s.name] == s.rgba
+    assert colour["foot"] == hu.FOOT_SOLID.rgba
+    assert colour["joint2"] == hu.JOINT_SOLID.rgba
+
+
+def test_bad_tables_get_clear_errors():
+    with pytest.raises(ValueError, match=r"row 2 has a = d = 0.*hypot\(a_i, d_i\) > 0"):
+        hu.pinocchio_model(hu.DHTable(a=(50, 0, 100), alpha=(0, 0, 0)))
+    with pytest.raises(ValueError, match=r"row 1 has a = d = 0"):
+        hu.to_urdf(hu.DHTable(a=(0,), alpha=(0.5,)))
+    with pytest.raises(ValueError, match=r"row 1 has a = d = 0"):
+        hu.pinocchio_geometry(hu.DHTable(a=(0, 10), alpha=(0, 0)))
+    with pytest.raises(ValueError, match="expected a DHTable, got tuple"):
+        hu.pinocchio_model((50, 100, 100))
+    with pytest.raises(ValueError, match="must be finite"):
+        hu.pinocchio_model(hu.DHTable(a=(50, float("nan")), alpha=(0, 0)))
+    with pytest.raises(ValueError, match="must be >= 0"):
+        hu.to_urdf(hu.DHTable(a=(50, -100), alpha=(0, 0)))
+
+
+def test_zero_a_with_offset_d_is_a_valid_link():
+    # a = 0 with d != 0 is a real link (a tube along z_{i-1}): it must build and agree with hu.fk
+    table = hu.DHTable(a=(0.0, 100.0), alpha=(math.pi / 2, 0.0), d=(60.0, 0.0))
+    model, foot = hu.pinocchio_model(table)
+    data = model.createData()
+    q = np.array([0.7, -0.2])
+    pin.framesForwardKinematics(model, data, q)
+    np.testing.assert_allclose(data.oMf[foot].translation / hu.MM_TO_M, hu.fk(q, table), rtol=0, atol=TOL_MM)
+    np.testing.assert_allclose(model.inertias[1].lever, [0, 0, 0.03])
