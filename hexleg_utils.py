@@ -569,13 +569,14 @@ def draw_leg(ax, q, table=LEG, frames=True, triad_mm=30.0, color="C0", label=Non
     q = np.asarray(q, dtype=float)
     if q.shape != (table.n,):
         raise ValueError(f"draw_leg: q must have shape ({table.n},) (one configuration, rad), got shape {q.shape}")
+    is_length = isinstance(triad_mm, (int, float, np.integer, np.floating)) and math.isfinite(triad_mm) and triad_mm > 0
+    if frames and not is_length:
+        raise ValueError(f"draw_leg: triad_mm must be a positive length in mm, got {triad_mm!r}")
     T = _frames_of(q, table)
     o = T[:, :3, 3]
     (links,) = ax.plot(o[:, 0], o[:, 1], o[:, 2], "-o", color=color, lw=3, ms=5, label=label)
     triads, labels = [], []
     if frames:
-        if not (math.isfinite(triad_mm) and triad_mm > 0):
-            raise ValueError(f"draw_leg: triad_mm must be a positive length in mm, got {triad_mm!r}")
         for i, Ti in enumerate(T):
             ends = o[i] + triad_mm * Ti[:3, :3].T          # rows: tips of x_i, y_i, z_i
             triads.append(tuple(
@@ -605,7 +606,6 @@ def leg_axes(ax, table=LEG, title=None):
     if title is not None:
         ax.set_title(title)
     return ax
-
 
 
 # -------------------------------------------------------------------- Pinocchio
@@ -915,6 +915,14 @@ def _rate_one(J, v, solver, w0, lam0):
     None when an undamped solve is singular.
     """
     jv = [float(x) for x in J[:9]]
+    lam2 = 0.0
+    if solver == "dls":
+        a, b_, c, d, e, f, g, h, i = jv
+        w = abs(a * (e * i - f * h) + b_ * (f * g - d * i) + c * (d * h - e * g))
+        if w < w0:
+            lam2 = (lam0 * (1.0 - w / w0)) ** 2
+        else:
+            solver = "jv"                      # undamped: the same solve as jv, to the last bit
     if solver == "jv":
         A, rhs = jv, v
         scale = (jv[0] ** 2 + jv[1] ** 2 + jv[2] ** 2 + jv[3] ** 2 + jv[4] ** 2 + jv[5] ** 2
@@ -924,14 +932,9 @@ def _rate_one(J, v, solver, w0, lam0):
         rows = [[float(x) for x in J[3 * r:3 * r + 3]] for r in range(6 if solver == "pinv6" else 3)]
         A = [sum(row[m] * row[n] for row in rows) for m in range(3) for n in range(3)]   # J^T J
         rhs = [sum(rows[r][m] * v[r] for r in range(3)) for m in range(3)]               # J_v^T v
-        if solver == "dls":
-            a, b_, c, d, e, f, g, h, i = jv
-            w = abs(a * (e * i - f * h) + b_ * (f * g - d * i) + c * (d * h - e * g))
-            if w < w0:
-                lam2 = (lam0 * (1.0 - w / w0)) ** 2
-                A[0] += lam2
-                A[4] += lam2
-                A[8] += lam2
+        A[0] += lam2
+        A[4] += lam2
+        A[8] += lam2
         scale = ((A[0] + A[4] + A[8]) / 3.0) ** 3
     x, det = _solve3(A, rhs)
     if x is None or (solver != "dls" and abs(det) <= _SINGULAR * scale):
@@ -988,7 +991,11 @@ def joint_rates(q, v, *, solver="jv", table=LEG):
         A = np.swapaxes(Js, -1, -2) @ Js
         rhs = np.einsum("...ji,...j->...i", Jv, v)
         if solver == "dls":
-            A = A + (dls_damping(q, table=table) ** 2)[..., None, None] * np.eye(3)
+            lam = dls_damping(q, table=table)
+            A = A + (lam ** 2)[..., None, None] * np.eye(3)
+            undamped = lam == 0                # there: the jv system, as in resolved_rate
+            A = np.where(undamped[..., None, None], Jv, A)
+            rhs = np.where(undamped[..., None], v, rhs)
         scale = (np.trace(A, axis1=-2, axis2=-1) / 3.0) ** 3
     det = np.linalg.det(A)
     if solver != "dls" and np.any(np.abs(det) <= _SINGULAR * scale):

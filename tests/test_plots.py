@@ -58,9 +58,12 @@ def test_draw_leg_rejects_bad_q_with_a_clear_message(q, match):
         hu.draw_leg(_axes3d(), q)
 
 
-def test_draw_leg_rejects_a_non_positive_triad_length():
+@pytest.mark.parametrize("triad_mm", [0.0, -5.0, float("nan"), "30"])
+def test_draw_leg_rejects_a_bad_triad_length_before_drawing(triad_mm):
+    ax = _axes3d()
     with pytest.raises(ValueError, match="triad_mm"):
-        hu.draw_leg(_axes3d(), [0.0, 0.0, 0.0], triad_mm=0.0)
+        hu.draw_leg(ax, [0.0, 0.0, 0.0], triad_mm=triad_mm)
+    assert len(ax.lines) == 0
 
 
 def test_leg_axes_is_an_equal_cube_that_holds_every_configuration(rng_seed):
