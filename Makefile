@@ -24,8 +24,11 @@ $(STAMP): environment.txt
 venv: $(STAMP)
 	@echo "$(CURDIR)" > "$(PURELIB)/hexleg.pth"
 
+# JupyterLab refuses to run as root unless told to (containers, CI machines).
+ALLOW_ROOT = $(if $(filter 0,$(shell id -u)),--allow-root)
+
 lab: venv
-	$(BIN)/jupyter lab --notebook-dir=notebooks --ServerApp.ip=127.0.0.1
+	$(BIN)/jupyter lab --notebook-dir=notebooks --ServerApp.ip=127.0.0.1 $(ALLOW_ROOT)
 
 test: venv
 	$(BIN)/python -m pytest -p no:cacheprovider \

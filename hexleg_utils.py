@@ -2089,6 +2089,11 @@ def animate_hexapod(vis, gait, name="hexapod", **kw):
     ``{f"{name}/body": body_pose(gait.body_xyz, gait.body_rpy)}``, fps = 1 / the sample step (1/s).
     Keywords go to ``animate`` (play, repetitions). Returns the Animation.
     Derived in notebooks/07-hexapod-tripod-gait.ipynb.
+
+    >>> animate_hexapod(None, gait=np.zeros((10, 6, 3)))
+    Traceback (most recent call last):
+    ...
+    ValueError: animate_hexapod: gait must be a TripodGait (from tripod_gait), got ndarray
     """
     if not isinstance(gait, TripodGait):
         raise ValueError(f"animate_hexapod: gait must be a TripodGait (from tripod_gait), got {type(gait).__name__}")

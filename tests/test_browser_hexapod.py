@@ -1,84 +1,47 @@
 """The exported hexapod scene (build/hexapod-tripod.html, notebook 07) plays in a real browser.
 
-The page is rebuilt here with the same helpers the notebook uses (so the test does not depend on the
-notebook having run), opened from a file:// URL in headless Chromium (software WebGL), and checked:
-no network request, no error, the scene is drawn (the hexapod's colours are on screen) and it moves.
+Extends tests/test_browser.py (its Chromium fixture, empty-scene baseline and pixel helpers) to the
+hexapod: the page is rebuilt with the helpers notebook 07 uses (so the test does not depend on the
+notebook having run), opened from a file:// URL, and checked: no network request, no script error,
+the body and six legs are drawn, and the gait plays. Screenshots land in build/screenshots/.
 """
 
-import io
-
-import matplotlib.image
-import numpy as np
-import pytest
-
 import hexleg_utils as hu
-from conftest import require_tool
-
-CHROMIUM_ARGS = ["--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox",
-                 "--disable-background-networking"]
+from test_browser import (SHOTS, VIEW, Requests, browser, changed_fraction, empty_scene,  # noqa: F401 (fixtures)
+                          leg_coloured, pixels)
 
 
-@pytest.fixture(scope="module")
-def hexapod_html(tmp_path_factory):
+def build_hexapod_html(path):
+    """The scene of notebook 07 (one gait cycle), built through the helper, exported to `path`."""
     gait = hu.tripod_gait(cycles=1)
     vis = hu.start_viewer()
     try:
         hu.add_hexapod(vis, gait)
         hu.frame_camera(vis, target_mm=[40.0, 0.0, 40.0], eye_mm=[-300.0, -520.0, 330.0])
         hu.animate_hexapod(vis, gait)
-        return hu.export_html(vis, tmp_path_factory.mktemp("site") / "hexapod-tripod.html")
+        return hu.export_html(vis, path)
     finally:
         hu.stop_viewer(vis)
 
 
-@pytest.fixture(scope="module")
-def page_run(hexapod_html):
-    """Load the page, wait for it to draw, take two screenshots 0.6 s apart; return what was seen."""
-    chromium = require_tool("chromium", "apt-get install chromium")
-    from playwright import sync_api   # in environment.txt; only the browser itself may be missing
-    requests, errors = [], []
-    with sync_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
-        try:
-            page = browser.new_page(viewport={"width": 640, "height": 480})
-            page.on("request", lambda r: requests.append(r.url))
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-            page.goto(hexapod_html.as_uri())
-            page.wait_for_function("document.querySelector('canvas') !== null", timeout=20000)
-            page.wait_for_timeout(2500)                       # software WebGL: let the first frames draw
-            first = page.screenshot()
-            page.wait_for_timeout(600)
-            second = page.screenshot()
-        finally:
-            browser.close()
-    decode = lambda png: matplotlib.image.imread(io.BytesIO(png), format="png")[..., :3]
-    return {"requests": requests, "errors": errors, "first": decode(first), "second": decode(second)}
+def test_hexapod_html_draws_six_legs_and_walks_with_no_network(browser, empty_scene, tmp_path):
+    html = build_hexapod_html(tmp_path / "hexapod-tripod.html")
+    page = browser.new_page(viewport=VIEW)
+    seen = Requests(page)
+    page.goto(html.as_uri())
+    page.wait_for_selector("canvas")
+    page.wait_for_timeout(2000)                               # ms: first frames drawn, animation playing
+    first = pixels(page.screenshot(path=SHOTS / "hexapod-tripod-0s.png"))
+    page.wait_for_timeout(600)                                # ms: the swing tripod has moved on
+    later = pixels(page.screenshot(path=SHOTS / "hexapod-tripod-later.png"))
+    page.close()
 
-
-def _share_near(img, rgb, tol=0.12):
-    """Fraction of pixels within tol (per channel, 0..1) of a colour."""
-    return float(np.mean(np.all(np.abs(img - np.asarray(rgb)) < tol, axis=-1)))
-
-
-def test_exported_hexapod_page_makes_no_network_request(page_run):
-    outside = [u for u in page_run["requests"] if not u.startswith(("file:", "data:", "blob:"))]
-    assert outside == [], f"the page fetched {outside}"
-
-
-def test_exported_hexapod_page_has_no_errors(page_run):
-    assert page_run["errors"] == []
-
-
-def test_exported_hexapod_page_draws_body_legs_and_ground(page_run):
-    img = page_run["first"]
-    # colours of the model, lit: at least a few hundred pixels of femur blue and tibia green, and the ground
-    femur, tibia = hu.LINK_SOLIDS[1].rgba[:3], hu.LINK_SOLIDS[2].rgba[:3]
-    assert _share_near(img, femur, tol=0.2) > 5e-4, "no femur-blue pixels: the legs are not drawn"
-    assert _share_near(img, tibia, tol=0.2) > 5e-4, "no tibia-green pixels: the legs are not drawn"
-    assert img.std() > 0.05, "the page is (nearly) one flat colour"
-
-
-def test_exported_hexapod_page_animates(page_run):
-    changed = np.mean(np.any(np.abs(page_run["first"] - page_run["second"]) > 0.05, axis=-1))
-    assert changed > 1e-3, f"only {changed:.2%} of the pixels changed in 0.6 s: the animation does not play"
+    assert seen.errors == []
+    assert seen.outside("file://", "data:", "blob:") == [], "the exported file must make no network request"
+    # drawn: the picture differs clearly from an empty scene (ground, body and legs cover over a tenth
+    # of it), and the legs' orange coxae and green tibiae are there (an empty scene has none; the six
+    # small legs of this wide view give about 1300 such pixels)
+    assert changed_fraction(first, empty_scene) > 0.10
+    assert leg_coloured(first) > 500
+    # plays: 0.6 s later the legs and the body have moved (a still page changes 0 pixels)
+    assert changed_fraction(first, later) > 0.002

@@ -34,7 +34,8 @@ def _rx(a):
     return np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
 
 
-@pytest.fixture(scope="module", params=range(len(GAITS)), ids=lambda i: str(GAITS[i]) or "default")
+@pytest.fixture(scope="module", params=range(len(GAITS)),
+                ids=lambda i: ",".join(f"{k}={v:g}" for k, v in GAITS[i].items()) or "default")
 def gait(request):
     kw = GAITS[request.param]
     return kw, hu.tripod_gait(**kw)

@@ -1,0 +1,146 @@
+"""Build the course website: `make site` -> build/site/.
+
+Every notebook is rendered to HTML with its committed outputs (nbconvert, no re-execution), an
+index lists them in course order under the title of each notebook's H1, and the 3D animations
+(build/leg-step.html from notebook 06, build/hexapod-tripod.html from notebook 07 when it exists)
+are copied next to the pages: the index embeds them, and each notebook's live-viewer cell, whose
+iframe pointed at a meshcat-server on 127.0.0.1, shows its notebook's animation instead.
+An animation that is missing is made by running its notebook in memory (the notebook file is not
+changed), unless --no-execute is given.
+
+    python tests/build_site.py [--out build/site] [--build build] [--no-execute]
+
+The pages load MathJax from its CDN (nbconvert's default), so formulas need a network connection;
+the animations and everything else work offline.
+"""
+
+import argparse
+import html
+import re
+import shutil
+import sys
+from pathlib import Path
+
+import nbformat
+
+REPO = Path(__file__).resolve().parents[1]
+NOTEBOOKS = REPO / "notebooks"
+ANIMATIONS = {   # notebook -> the animation it exports to build/
+    "06-meshcat-animation.ipynb": "leg-step.html",
+    "07-hexapod-tripod-gait.ipynb": "hexapod-tripod.html",
+}
+LIVE_VIEWER = re.compile(r'<iframe src="http://127\.0\.0\.1:\d+/static/"')
+
+
+def course_notebooks():
+    return sorted(NOTEBOOKS.glob("[0-9][0-9]-*.ipynb"))
+
+
+def title(nb):
+    """The text of the notebook's one H1."""
+    for cell in nb.cells:
+        if cell.cell_type == "markdown":
+            for line in cell.source.splitlines():
+                if line.startswith("# "):
+                    return line[2:].strip()
+    raise ValueError("notebook has no H1 title")
+
+
+def run_in_memory(path):
+    """Execute a notebook top to bottom in a fresh kernel, from notebooks/, without saving it."""
+    from nbclient import NotebookClient
+    nb = nbformat.read(path, as_version=4)
+    NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
+
+
+def ensure_animations(build, execute):
+    """{notebook name: animation path} for the animations that exist (made first when allowed)."""
+    found = {}
+    for notebook, name in ANIMATIONS.items():
+        target = build / name
+        if not target.exists() and execute and (NOTEBOOKS / notebook).exists():
+            if build.resolve() != (REPO / "build").resolve():
+                raise SystemExit(f"site: {target} is missing; notebooks write to {REPO / 'build'}, run without --build")
+            print(f"site: {name} missing, running {notebook} to make it", file=sys.stderr)
+            run_in_memory(NOTEBOOKS / notebook)
+        if target.exists():
+            found[notebook] = target
+        else:
+            print(f"site: no {name}; its notebook's page links nothing", file=sys.stderr)
+    return found
+
+
+def page_html(path, animation):
+    """A notebook as one HTML page; links to notebooks and to ../build/ rewritten for the site."""
+    from nbconvert import HTMLExporter
+    body, _ = HTMLExporter(template_name="lab").from_filename(str(path))
+    body = re.sub(r'href="(\d\d-[\w-]+)\.ipynb', r'href="\1.html', body)
+    body = body.replace('href="../build/', 'href="')
+    if animation is not None:
+        body = LIVE_VIEWER.sub(f'<iframe src="{animation.name}"', body)
+    return body
+
+
+INDEX = """<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>hexleg: kinematics of a hexapod leg</title>
+<style>
+body {{ font-family: system-ui, sans-serif; max-width: 56rem; margin: 2rem auto; padding: 0 1rem; line-height: 1.5; }}
+iframe {{ width: 100%; height: 420px; border: 1px solid #ccc; }}
+li {{ margin: 0.3rem 0; }}
+</style>
+</head>
+<body>
+<h1>hexleg: kinematics of a hexapod leg</h1>
+<p>An open Jupyter course, one notebook per topic, in order. Each page shows the notebook with the
+outputs of its last run.</p>
+<h2>Notebooks</h2>
+<ol id="notebooks">
+{items}
+</ol>
+<h2>3D animations</h2>
+<p>Drag to orbit, scroll to zoom; <em>Open Controls &rarr; Animations</em> to pause or scrub.
+Each plays from its one HTML file, with no server.</p>
+{animations}
+</body>
+</html>
+"""
+
+
+def build_site(out, build, execute=True):
+    notebooks = course_notebooks()
+    animations = ensure_animations(build, execute)
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    items, frames = [], []
+    for path in notebooks:
+        nb = nbformat.read(path, as_version=4)
+        animation = animations.get(path.name)
+        (out / f"{path.stem}.html").write_text(page_html(path, animation), encoding="utf-8")
+        items.append(f'<li><a href="{path.stem}.html">{html.escape(title(nb))}</a></li>')
+        if animation is not None:
+            shutil.copy2(animation, out / animation.name)
+            frames.append(f'<h3>{html.escape(title(nb))}</h3>\n'
+                          f'<iframe src="{animation.name}" title="{animation.stem}"></iframe>\n'
+                          f'<p><a href="{animation.name}">{animation.name}</a> (full window) &middot; '
+                          f'<a href="{path.stem}.html">the notebook</a></p>')
+    (out / "index.html").write_text(INDEX.format(items="\n".join(items), animations="\n".join(frames)),
+                                    encoding="utf-8")
+    return out / "index.html"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=REPO / "build" / "site")
+    parser.add_argument("--build", type=Path, default=REPO / "build", help="where the animations are")
+    parser.add_argument("--no-execute", action="store_true", help="never run a notebook to make an animation")
+    args = parser.parse_args(argv)
+    index = build_site(args.out, args.build, execute=not args.no_execute)
+    print(f"site: {len(course_notebooks())} notebooks -> {index}")
+
+
+if __name__ == "__main__":
+    main()

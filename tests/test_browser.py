@@ -1,0 +1,236 @@
+"""Real-browser tests: the exported animation, JupyterLab running notebook 06, and the course site.
+
+Chromium (Debian's, /usr/bin/chromium) is driven by Playwright for Python; WebGL runs on
+SwiftShader, so no GPU is needed. Screenshots land in build/screenshots/ for people to look at.
+Without chromium a person gets a skip that says how to install it; under CI=true it fails.
+"""
+
+import json
+import os
+import secrets
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hexleg_utils as hu
+from conftest import require_tool
+
+REPO = Path(__file__).resolve().parents[1]
+SHOTS = REPO / "build" / "screenshots"
+CHROMIUM_ARGS = [
+    "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",   # software WebGL
+    "--no-sandbox",                                                              # we run as root
+    "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+]
+VIEW = {"width": 640, "height": 400}
+
+
+@pytest.fixture(scope="module")
+def browser():
+    executable = require_tool("chromium", "apt-get install chromium")
+    from playwright.sync_api import sync_playwright
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    with sync_playwright() as pw:
+        chromium = pw.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
+        yield chromium
+        chromium.close()
+
+
+class Requests:
+    """Every request a page makes, and every script error it throws."""
+
+    def __init__(self, page):
+        self.urls, self.errors = [], []
+        page.on("request", lambda request: self.urls.append(request.url))
+        page.on("pageerror", lambda error: self.errors.append(str(error)))
+
+    def outside(self, *allowed_prefixes):
+        return [u for u in self.urls if not u.startswith(allowed_prefixes)]
+
+
+def pixels(png_bytes):
+    from PIL import Image
+    import io
+    return np.asarray(Image.open(io.BytesIO(png_bytes)).convert("RGB")).astype(int)
+
+
+def changed_fraction(a, b):
+    """Fraction of pixels whose colour differs by more than 24 of 255 in some channel (above anti-aliasing noise)."""
+    return float(np.mean(np.abs(a - b).max(axis=-1) > 24))
+
+
+def leg_coloured(img):
+    """Pixels the orange coxa or the green tibia could give: saturated, not blue (sky) and not grey (ground)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    saturated = img.max(axis=-1) - img.min(axis=-1) > 60
+    orange = (r > g) & (g > b) & (r - b > 80)
+    green = (g > r) & (g > b + 40)
+    return int(np.sum(saturated & (orange | green)))
+
+
+def build_leg_step_html(path):
+    """The scene of notebook 06, built through the helper, exported to `path`."""
+    t, q, p = hu.leg_step()
+    vis = hu.start_viewer()
+    try:
+        hu.add_ground(vis, z_mm=hu.STANCE_FOOT[2], size_mm=(500, 500))
+        hu.add_leg(vis, "leg", q=q[0])
+        hu.add_triad(vis, "leg/hip_triad", length_mm=100)
+        hu.add_path(vis, p, "leg/foot_path")
+        hu.frame_camera(vis, target_mm=[95, 0, -40], eye_mm=[365, -270, 70], zoom=1.8)
+        hu.animate_leg(vis, q[::20], fps=50)
+        return hu.export_html(vis, path)
+    finally:
+        hu.stop_viewer(vis)
+
+
+def build_empty_html(path):
+    vis = hu.start_viewer()
+    try:
+        return hu.export_html(vis, path)
+    finally:
+        hu.stop_viewer(vis)
+
+
+@pytest.fixture(scope="module")
+def empty_scene(browser, tmp_path_factory):
+    """A screenshot of an empty Meshcat scene, the baseline a drawn leg must differ from."""
+    html = build_empty_html(tmp_path_factory.mktemp("empty") / "empty.html")
+    page = browser.new_page(viewport=VIEW)
+    page.goto(html.as_uri())
+    page.wait_for_selector("canvas")
+    page.wait_for_timeout(1000)
+    shot = page.screenshot(path=SHOTS / "empty-scene.png")
+    page.close()
+    return pixels(shot)
+
+
+def test_leg_step_html_draws_the_leg_and_plays_with_no_network(browser, empty_scene, tmp_path):
+    html = build_leg_step_html(tmp_path / "leg-step.html")
+    page = browser.new_page(viewport=VIEW)
+    seen = Requests(page)
+    page.goto(html.as_uri())
+    page.wait_for_selector("canvas")
+    page.wait_for_timeout(1500)                               # ms: first frames drawn, animation playing
+    first = pixels(page.screenshot(path=SHOTS / "leg-step.png"))
+    # half a second later, not one: the step loops with a period of exactly 1 s, so two pictures a
+    # second apart show the same pose; half a period apart, swing and stance are furthest apart
+    page.wait_for_timeout(500)
+    later = pixels(page.screenshot(path=SHOTS / "leg-step-later.png"))
+    page.close()
+
+    assert seen.errors == []
+    assert seen.outside("file://", "data:", "blob:") == [], "the exported file must make no network request"
+    # the leg is drawn: the picture differs clearly from an empty scene (the leg and the ground cover
+    # about half of it), and the orange coxa and green tibia are there: about 2700 pixels at 640 x 400,
+    # against under 100 in the empty scene (where only meshcat's thin red and green axes have such colours)
+    assert changed_fraction(first, empty_scene) > 0.10
+    assert leg_coloured(empty_scene) < 200
+    assert leg_coloured(first) > 1500
+    # the animation advances: half a period later the leg has moved (a few % of the pixels; a still page: 0)
+    assert changed_fraction(first, later) > 0.01
+
+
+# ---------------------------------------------------------------- JupyterLab
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def jupyterlab(tmp_path):
+    """JupyterLab on a free 127.0.0.1 port with a token, serving a copy of the course.
+
+    The copy matters: notebook 06 writes ../build/leg-step.html, which then lands in tmp_path,
+    not in the repository. Settings, workspaces and runtime files are private to the run too.
+    """
+    course = tmp_path / "course"
+    shutil.copytree(REPO / "notebooks", course / "notebooks")
+    config = tmp_path / "config"
+    settings = tmp_path / "settings" / "@jupyterlab" / "notebook-extension"
+    settings.mkdir(parents=True)
+    # every cell in the page (no virtual scrolling), so the test sees every output
+    (settings / "tracker.jupyterlab-settings").write_text(json.dumps({"windowingMode": "none"}))
+    config.mkdir()
+    (config / "jupyter_server_config.py").write_text(
+        "c.LabApp.news_url = None\n"
+        "c.LabApp.check_for_updates_class = 'jupyterlab.handlers.announcements.NeverCheckForUpdate'\n"
+        "c.LabApp.extension_manager = 'readonly'\n")
+    port, token = free_port(), secrets.token_hex(16)
+    env = dict(os.environ, JUPYTER_CONFIG_DIR=str(config), JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"),
+               JUPYTERLAB_SETTINGS_DIR=str(tmp_path / "settings"),
+               JUPYTERLAB_WORKSPACES_DIR=str(tmp_path / "workspaces"))
+    log = open(tmp_path / "jupyterlab.log", "w")
+    lab = subprocess.Popen(
+        [str(Path(sys.executable).with_name("jupyter")), "lab", "--no-browser",
+         "--ServerApp.ip=127.0.0.1", f"--ServerApp.port={port}", "--ServerApp.port_retries=0",
+         f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={course / 'notebooks'}",
+         f"--ServerApp.allow_root={os.geteuid() == 0}"],                     # CI runs as root
+        env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2)
+                break
+            except OSError:
+                if lab.poll() is not None or time.monotonic() > deadline:
+                    raise RuntimeError("JupyterLab did not start:\n" + (tmp_path / "jupyterlab.log").read_text())
+                time.sleep(0.2)
+        yield base, token, course
+    finally:
+        lab.terminate()                                       # also shuts its kernels down
+        try:
+            lab.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            os.killpg(lab.pid, 9)
+            lab.wait()
+        log.close()
+
+
+def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyterlab, empty_scene):
+    base, token, course = jupyterlab
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    seen = Requests(page)
+    page.goto(f"{base}/lab/tree/06-meshcat-animation.ipynb?token={token}")
+    page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=30_000)
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=30_000)
+
+    page.click(".lm-MenuBar-item:has-text('Run')")                     # as a student: Run -> Run All Cells
+    page.click(".lm-Menu-item:has-text('Run All Cells')")
+    n_code = page.locator(".jp-CodeCell").count()
+    page.wait_for_function(
+        """n => {
+            const prompts = [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')].map(p => p.textContent);
+            return prompts.length === n && prompts.every(p => /\\[\\d+\\]/.test(p))
+                && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']") !== null;
+        }""", arg=n_code, timeout=45_000)
+    page.screenshot(path=SHOTS / "jupyterlab-notebook-06.png")
+
+    prompts = page.locator(".jp-CodeCell .jp-InputPrompt").all_inner_texts()
+    assert [int(p.strip()[1:-2]) for p in prompts] == list(range(1, n_code + 1))   # ran once, in order
+    errors = page.locator(".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr']")
+    assert errors.count() == 0, errors.all_inner_texts()
+    assert page.locator(".jp-OutputArea-output:has-text('meshcat-server stopped')").count() == 1
+
+    viewer = page.locator("iframe[src*='127.0.0.1'][src*='/static/']")
+    assert viewer.count() == 1
+    page.wait_for_timeout(1000)                               # ms: the viewer draws a few frames
+    shot = pixels(viewer.screenshot(path=SHOTS / "jupyterlab-viewer.png"))
+    page.close()
+
+    assert leg_coloured(shot) > 1500                          # the orange coxa and green tibia are drawn
+    h, w = min(shot.shape[0], empty_scene.shape[0]), min(shot.shape[1], empty_scene.shape[1])
+    assert changed_fraction(shot[:h, :w], empty_scene[:h, :w]) > 0.10
+    assert seen.outside(base, "http://127.0.0.1:", "ws://127.0.0.1:", "data:", "blob:") == []
+    assert (course / "build" / "leg-step.html").stat().st_size > 100_000   # the notebook wrote its export
