@@ -47,5 +47,10 @@ notebooks: venv
 	    --ExecutePreprocessor.timeout=600 --ExecutePreprocessor.kernel_name=python3 --ExecutePreprocessor.record_timing=False "$$nb" || exit 1; \
 	done
 
+# The course as a static website in build/site/: every notebook as HTML with its committed
+# outputs, an index in course order, the 3D animations (made by running 06/07 when missing).
+site: venv
+	$(BIN)/python tests/build_site.py
+
 clean:
 	rm -rf build

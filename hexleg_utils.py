@@ -34,7 +34,7 @@ __all__ = [
     "ik", "reach_range",
     "LinkSolid", "LINK_SOLIDS", "JOINT_SOLID", "FOOT_SOLID", "URDF_JOINT_LIMITS", "link_solids",
     "pinocchio_model", "pinocchio_geometry", "to_urdf",
-    "draw_leg", "leg_axes",
+    "draw_leg", "leg_axes", "zoom_leg_axes",
     "JOINT_LIMITS", "STANCE_FOOT", "dls_damping", "joint_rates", "resolved_rate", "step_path", "leg_step",
     "start_viewer", "stop_viewer", "viewer_running", "leg_solid_poses", "add_leg", "pose_leg",
     "add_ground", "add_triad", "add_path", "frame_camera", "animate", "animate_leg", "export_html",
@@ -608,6 +608,36 @@ def leg_axes(ax, table=LEG, title=None):
     return ax
 
 
+def zoom_leg_axes(ax, points_mm, margin_mm=40.0):
+    """Zoom a 3D axes onto some points (frame 0, mm), keeping equal aspect: returns ax.
+
+    The limits become one cube, centred on the middle of the points' bounding box, with
+    half-width half its largest side plus ``margin_mm``; so one mm stays the same length
+    on x0, y0 and z0 (use after ``leg_axes``, e.g. with ``frames(q)[:, :3, 3]``).
+    Derived in notebooks/01-dh-table.ipynb.
+
+    >>> from matplotlib.figure import Figure
+    >>> ax = zoom_leg_axes(leg_axes(Figure().add_subplot(projection="3d")), frames([0, 0, 0])[:, :3, 3])
+    >>> [[float(v) for v in lim] for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())]
+    [[-40.0, 290.0], [-165.0, 165.0], [-165.0, 165.0]]
+    """
+    p = np.asarray(points_mm, dtype=float)
+    if p.ndim == 0 or p.shape[-1] != 3 or p.size == 0 or not np.all(np.isfinite(p)):
+        raise ValueError(f"zoom_leg_axes: points_mm must be finite points of shape (..., 3) in mm, got shape "
+                         f"{np.shape(points_mm)}")
+    if not (math.isfinite(margin_mm) and margin_mm > 0):
+        raise ValueError(f"zoom_leg_axes: margin_mm must be a positive length in mm, got {margin_mm!r}")
+    p = p.reshape(-1, 3)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    centre, half = (lo + hi) / 2, float((hi - lo).max()) / 2 + margin_mm
+    from matplotlib.ticker import MaxNLocator
+    for axis, c in zip("xyz", centre):
+        getattr(ax, f"set_{axis}lim")(c - half, c + half)
+        getattr(ax, f"{axis}axis").set_major_locator(MaxNLocator(5))   # few ticks: labels do not overlap
+    ax.set_box_aspect((1, 1, 1))
+    return ax
+
+
 # -------------------------------------------------------------------- Pinocchio
 
 @dataclass(frozen=True)
@@ -1082,6 +1112,8 @@ def resolved_rate(q0, foot_velocity, t, *, solver="jv", integrator="rk4", gain=0
              (computed as (J^T J)^-1 J_v^T v, equal to pinv for this full-rank J);
              "dls" -- damped least squares q_dot = (J_v^T J_v + lam^2 I)^-1 J_v^T v, lam from
              ``dls_damping`` (Nakamura-Hanafusa: 0 away from singularities, so dls = jv there).
+             Its rates are finite everywhere, |q_dot| <= |v| / (2 lam); exactly at a singularity it
+             cannot move the foot along the lost direction (J_v^T v = 0 there) and the foot lags.
     integrator : "euler" (first order) or "rk4" (classical fourth order).
     gain : 1/s, >= 0. With gain > 0 the loop is closed (CLIK): v(t) + gain (p_d(t) - fk(q)) is commanded,
            and ``foot_path`` is required.

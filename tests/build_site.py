@@ -37,13 +37,21 @@ def course_notebooks():
 
 
 def title(nb):
-    """The text of the notebook's one H1."""
+    """The text of the notebook's one H1, without a leading number ("06 The step" -> "The step")."""
     for cell in nb.cells:
         if cell.cell_type == "markdown":
             for line in cell.source.splitlines():
                 if line.startswith("# "):
-                    return line[2:].strip()
+                    return re.sub(r"^\d\d\s+", "", line[2:].strip())
     raise ValueError("notebook has no H1 title")
+
+
+def title_html(text):
+    """A title as HTML: escaped, and simple inline TeX ($T_1^0$) as sub/superscripts, the $ dropped."""
+    def tex(match):
+        s = re.sub(r"_\{([^}]*)\}|_(\w)", lambda m: f"<sub>{m.group(1) or m.group(2)}</sub>", match.group(1))
+        return re.sub(r"\^\{([^}]*)\}|\^(\w)", lambda m: f"<sup>{m.group(1) or m.group(2)}</sup>", s)
+    return re.sub(r"\$([^$]+)\$", tex, html.escape(text, quote=False))
 
 
 def run_in_memory(path):
@@ -66,7 +74,7 @@ def ensure_animations(build, execute):
         if target.exists():
             found[notebook] = target
         else:
-            print(f"site: no {name}; its notebook's page links nothing", file=sys.stderr)
+            print(f"site: no {name} (run {notebook} to make it); the site goes without it", file=sys.stderr)
     return found
 
 
@@ -89,6 +97,7 @@ INDEX = """<!DOCTYPE html>
 <style>
 body {{ font-family: system-ui, sans-serif; max-width: 56rem; margin: 2rem auto; padding: 0 1rem; line-height: 1.5; }}
 iframe {{ width: 100%; height: 420px; border: 1px solid #ccc; }}
+ul#notebooks {{ list-style: none; padding-left: 0; }}
 li {{ margin: 0.3rem 0; }}
 </style>
 </head>
@@ -97,9 +106,9 @@ li {{ margin: 0.3rem 0; }}
 <p>An open Jupyter course, one notebook per topic, in order. Each page shows the notebook with the
 outputs of its last run.</p>
 <h2>Notebooks</h2>
-<ol id="notebooks">
+<ul id="notebooks">
 {items}
-</ol>
+</ul>
 <h2>3D animations</h2>
 <p>Drag to orbit, scroll to zoom; <em>Open Controls &rarr; Animations</em> to pause or scrub.
 Each plays from its one HTML file, with no server.</p>
@@ -120,10 +129,10 @@ def build_site(out, build, execute=True):
         nb = nbformat.read(path, as_version=4)
         animation = animations.get(path.name)
         (out / f"{path.stem}.html").write_text(page_html(path, animation), encoding="utf-8")
-        items.append(f'<li><a href="{path.stem}.html">{html.escape(title(nb))}</a></li>')
+        items.append(f'<li><a href="{path.stem}.html">{path.stem[:2]} {title_html(title(nb))}</a></li>')
         if animation is not None:
             shutil.copy2(animation, out / animation.name)
-            frames.append(f'<h3>{html.escape(title(nb))}</h3>\n'
+            frames.append(f'<h3>{path.stem[:2]} {title_html(title(nb))}</h3>\n'
                           f'<iframe src="{animation.name}" title="{animation.stem}"></iframe>\n'
                           f'<p><a href="{animation.name}">{animation.name}</a> (full window) &middot; '
                           f'<a href="{path.stem}.html">the notebook</a></p>')

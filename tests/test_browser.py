@@ -120,10 +120,13 @@ def test_leg_step_html_draws_the_leg_and_plays_with_no_network(browser, empty_sc
     page.wait_for_selector("canvas")
     page.wait_for_timeout(1500)                               # ms: first frames drawn, animation playing
     first = pixels(page.screenshot(path=SHOTS / "leg-step.png"))
-    # half a second later, not one: the step loops with a period of exactly 1 s, so two pictures a
-    # second apart show the same pose; half a period apart, swing and stance are furthest apart
-    page.wait_for_timeout(500)
-    later = pixels(page.screenshot(path=SHOTS / "leg-step-later.png"))
+    # The step loops with a period of exactly 1 s, so two pictures taken a whole number of seconds
+    # apart show the same pose. Take five more over the next 1.2 s instead: whatever the phase, some
+    # are far from the first pose (swing vs stance).
+    later = []
+    for i in range(5):
+        page.wait_for_timeout(240)
+        later.append(page.screenshot())
     page.close()
 
     assert seen.errors == []
@@ -134,8 +137,10 @@ def test_leg_step_html_draws_the_leg_and_plays_with_no_network(browser, empty_sc
     assert changed_fraction(first, empty_scene) > 0.10
     assert leg_coloured(empty_scene) < 200
     assert leg_coloured(first) > 1500
-    # the animation advances: half a period later the leg has moved (a few % of the pixels; a still page: 0)
-    assert changed_fraction(first, later) > 0.01
+    # the animation advances: the leg moves (up to a few % of the pixels change; on a still page none do)
+    moved = [changed_fraction(first, pixels(png)) for png in later]
+    (SHOTS / "leg-step-later.png").write_bytes(later[int(np.argmax(moved))])
+    assert max(moved) > 0.01, moved
 
 
 # ---------------------------------------------------------------- JupyterLab
@@ -206,15 +211,26 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
     page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=30_000)
     page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=30_000)
 
-    page.click(".lm-MenuBar-item:has-text('Run')")                     # as a student: Run -> Run All Cells
-    page.click(".lm-Menu-item:has-text('Run All Cells')")
     n_code = page.locator(".jp-CodeCell").count()
-    page.wait_for_function(
-        """n => {
-            const prompts = [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')].map(p => p.textContent);
-            return prompts.length === n && prompts.every(p => /\\[\\d+\\]/.test(p))
-                && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']") !== null;
-        }""", arg=n_code, timeout=45_000)
+    # as a student: Edit -> Clear Outputs of All Cells (so the committed prompts [1]..[n] cannot pass
+    # for a finished run), then Run -> Run All Cells
+    page.click(".lm-MenuBar-item:has-text('Edit')")
+    page.click(".lm-Menu-item:has-text('Clear Outputs of All Cells')")
+    page.wait_for_function("() => [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')]"
+                           ".every(p => !/\\d/.test(p.textContent))", timeout=10_000)
+    page.click(".lm-MenuBar-item:has-text('Run')")
+    page.click(".lm-Menu-item:has-text('Run All Cells')")
+    try:
+        page.wait_for_function(
+            """n => {
+                const prompts = [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')].map(p => p.textContent);
+                return prompts.length === n && prompts.every(p => /\\[\\d+\\]/.test(p))
+                    && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']") !== null;
+            }""", arg=n_code, timeout=45_000)
+    except Exception:
+        page.screenshot(path=SHOTS / "jupyterlab-timeout.png")
+        raise AssertionError("Run All did not finish in 45 s; prompts: "
+                             f"{page.locator('.jp-CodeCell .jp-InputPrompt').all_inner_texts()}")
     page.screenshot(path=SHOTS / "jupyterlab-notebook-06.png")
 
     prompts = page.locator(".jp-CodeCell .jp-InputPrompt").all_inner_texts()
@@ -234,3 +250,48 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
     assert changed_fraction(shot[:h, :w], empty_scene[:h, :w]) > 0.10
     assert seen.outside(base, "http://127.0.0.1:", "ws://127.0.0.1:", "data:", "blob:") == []
     assert (course / "build" / "leg-step.html").stat().st_size > 100_000   # the notebook wrote its export
+
+
+# ---------------------------------------------------------------- make site
+
+def test_site_index_lists_the_course_in_order_and_plays_the_animation(browser, tmp_path):
+    import re
+    import nbformat
+    import build_site
+    build = tmp_path / "build"
+    build_leg_step_html(build / "leg-step.html")
+    index = build_site.build_site(tmp_path / "site", build, execute=False)
+    site = index.parent
+    notebooks = build_site.course_notebooks()
+
+    page = browser.new_page(viewport={"width": 1000, "height": 900})
+    seen = Requests(page)
+    blocked = []                       # nbconvert pages load MathJax from a CDN: keep it off the network
+    page.route(re.compile(r"^(https?|wss?)://"), lambda route: (blocked.append(route.request.url), route.abort()))
+    page.goto(index.as_uri())
+    links = page.locator("#notebooks a")
+    assert links.evaluate_all("as => as.map(a => a.getAttribute('href'))") == [f"{p.stem}.html" for p in notebooks]
+    titles = [build_site.title(nbformat.read(p, as_version=4)) for p in notebooks]
+    # course order, each under its H1 (inline TeX such as $T_1^0$ shown as T<sub>1</sub><sup>0</sup>)
+    assert links.all_inner_texts() == [f"{p.stem[:2]} {re.sub(r'[$_^{}]', '', t)}" for p, t in zip(notebooks, titles)]
+    local = page.locator("a[href]").evaluate_all("as => as.map(a => a.getAttribute('href'))")
+    assert all((site / href).is_file() for href in local if "://" not in href), local
+
+    frame = page.locator("iframe[src='leg-step.html']")
+    frame.scroll_into_view_if_needed()
+    page.wait_for_timeout(1500)                                  # ms: the embedded viewer draws
+    shot = pixels(frame.screenshot(path=SHOTS / "site-index-animation.png"))
+    assert leg_coloured(shot) > 1500
+
+    page.goto((site / "06-meshcat-animation.html").as_uri())
+    title_06 = build_site.title(nbformat.read(REPO / "notebooks" / "06-meshcat-animation.ipynb", as_version=4))
+    assert page.locator("h1").first.inner_text().strip().endswith(title_06)
+    viewer = page.locator("iframe")
+    assert viewer.evaluate_all("fs => fs.map(f => f.getAttribute('src'))") == ["leg-step.html"]  # live viewer -> file
+    hrefs = page.locator("a[href]").evaluate_all("as => as.map(a => a.getAttribute('href'))")
+    assert "07-hexapod-tripod-gait.html" in hrefs and "05-resolved-rate-step.html" in hrefs
+    assert all((site / h.split("#")[0]).is_file() for h in hrefs if "://" not in h and not h.startswith("#")), hrefs
+    page.screenshot(path=SHOTS / "site-notebook-06.png")
+    page.close()
+    assert seen.errors == []
+    assert all(u.startswith(("file://", "data:", "blob:")) for u in seen.urls if u not in blocked)
