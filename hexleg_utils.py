@@ -620,6 +620,10 @@ def zoom_leg_axes(ax, points_mm, margin_mm=40.0):
     >>> ax = zoom_leg_axes(leg_axes(Figure().add_subplot(projection="3d")), frames([0, 0, 0])[:, :3, 3])
     >>> [[float(v) for v in lim] for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())]
     [[-40.0, 290.0], [-165.0, 165.0], [-165.0, 165.0]]
+    >>> zoom_leg_axes(ax, [[0.0, 0.0, float("nan")]])
+    Traceback (most recent call last):
+    ...
+    ValueError: zoom_leg_axes: points_mm must be finite points of shape (..., 3) in mm, got shape (1, 3)
     """
     p = np.asarray(points_mm, dtype=float)
     if p.ndim == 0 or p.shape[-1] != 3 or p.size == 0 or not np.all(np.isfinite(p)):
@@ -633,7 +637,7 @@ def zoom_leg_axes(ax, points_mm, margin_mm=40.0):
     from matplotlib.ticker import MaxNLocator
     for axis, c in zip("xyz", centre):
         getattr(ax, f"set_{axis}lim")(c - half, c + half)
-        getattr(ax, f"{axis}axis").set_major_locator(MaxNLocator(5))   # few ticks: labels do not overlap
+        getattr(ax, f"{axis}axis").set_major_locator(MaxNLocator(4))   # few ticks: labels do not overlap
     ax.set_box_aspect((1, 1, 1))
     return ax
 

@@ -7,6 +7,7 @@ Without chromium a person gets a skip that says how to install it; under CI=true
 
 import json
 import os
+import re
 import secrets
 import shutil
 import socket
@@ -16,6 +17,7 @@ import time
 import urllib.request
 from pathlib import Path
 
+import nbformat
 import numpy as np
 import pytest
 
@@ -211,7 +213,10 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
     page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=30_000)
     page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=30_000)
 
-    n_code = page.locator(".jp-CodeCell").count()
+    notebook = nbformat.read(course / "notebooks" / "06-meshcat-animation.ipynb", as_version=4)
+    n_code = sum(cell.cell_type == "code" for cell in notebook.cells)
+    page.wait_for_function("n => document.querySelectorAll('.jp-CodeCell .jp-InputPrompt').length === n",
+                           arg=n_code, timeout=30_000)                 # every cell rendered
     # as a student: Edit -> Clear Outputs of All Cells (so the committed prompts [1]..[n] cannot pass
     # for a finished run), then Run -> Run All Cells
     page.click(".lm-MenuBar-item:has-text('Edit')")
@@ -220,21 +225,20 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
                            ".every(p => !/\\d/.test(p.textContent))", timeout=10_000)
     page.click(".lm-MenuBar-item:has-text('Run')")
     page.click(".lm-Menu-item:has-text('Run All Cells')")
-    try:
-        page.wait_for_function(
-            """n => {
-                const prompts = [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')].map(p => p.textContent);
-                return prompts.length === n && prompts.every(p => /\\[\\d+\\]/.test(p))
-                    && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']") !== null;
-            }""", arg=n_code, timeout=45_000)
-    except Exception:
-        page.screenshot(path=SHOTS / "jupyterlab-timeout.png")
-        raise AssertionError("Run All did not finish in 45 s; prompts: "
-                             f"{page.locator('.jp-CodeCell .jp-InputPrompt').all_inner_texts()}")
+    prompts = page.locator(".jp-CodeCell .jp-InputPrompt")
+    deadline = time.monotonic() + 45                          # s; a run takes about 15 s on 2 cores
+    while True:
+        numbered = all(re.fullmatch(r"\[\d+\]:", p.strip()) for p in prompts.all_inner_texts())
+        kernels = json.load(urllib.request.urlopen(f"{base}/api/kernels?token={token}", timeout=5))
+        if numbered and prompts.count() == n_code and all(k["execution_state"] == "idle" for k in kernels):
+            break
+        if time.monotonic() > deadline:
+            page.screenshot(path=SHOTS / "jupyterlab-timeout.png")
+            raise AssertionError(f"Run All did not finish in 45 s; prompts {prompts.all_inner_texts()}, kernels {kernels}")
+        page.wait_for_timeout(250)
     page.screenshot(path=SHOTS / "jupyterlab-notebook-06.png")
 
-    prompts = page.locator(".jp-CodeCell .jp-InputPrompt").all_inner_texts()
-    assert [int(p.strip()[1:-2]) for p in prompts] == list(range(1, n_code + 1))   # ran once, in order
+    assert [int(p.strip()[1:-2]) for p in prompts.all_inner_texts()] == list(range(1, n_code + 1))   # once, in order
     errors = page.locator(".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr']")
     assert errors.count() == 0, errors.all_inner_texts()
     assert page.locator(".jp-OutputArea-output:has-text('meshcat-server stopped')").count() == 1
@@ -255,8 +259,6 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
 # ---------------------------------------------------------------- make site
 
 def test_site_index_lists_the_course_in_order_and_plays_the_animation(browser, tmp_path):
-    import re
-    import nbformat
     import build_site
     build = tmp_path / "build"
     build_leg_step_html(build / "leg-step.html")
