@@ -371,19 +371,40 @@ def matlab_function_block(table=LEG):
 
 # ---------------------------------------------------------------------- numeric
 
+def _half_angle_sin(x):
+    # sin x = 2t / (1 + t^2), t = tan(x/2): one tan is ~3x cheaper than numpy's float64 sin (no SIMD
+    # kernel for it); within 1e-15 of np.sin (tests/test_kinematics.py). Plain floats take math.sin.
+    if isinstance(x, float):
+        return math.sin(x)
+    t = np.tan(0.5 * x)
+    return 2 * t / (1 + t * t)
+
+
+def _half_angle_cos(x):
+    # cos x = (1 - t^2) / (1 + t^2), t = tan(x/2)
+    if isinstance(x, float):
+        return math.cos(x)
+    t2 = np.tan(0.5 * x) ** 2
+    return (1 - t2) / (1 + t2)
+
+
+_TRIG = [{"sin": _half_angle_sin, "cos": _half_angle_cos}, "numpy"]
+
+
 @functools.lru_cache(maxsize=None)
 def _numeric_chain(table):
     """lambdified (frames, foot position, jacobian) of the symbolic chain, the table's numbers put in.
 
     Tables whose twists are exact multiples of pi (the leg) are simplified first: shorter code, faster
     evaluation. Others (random twists) skip the simplification, which would cost seconds and gain little.
+    Each callable takes q1..qn (floats or arrays) and returns the flat list of entries.
     """
     exact = not any(isinstance(exact_angle(al), sp.Float) for al in table.alpha)
     Ts, J = _symbolic_chain(table, False, simplify=exact)
     q = dh_symbols(table.n)[0]
-    f_frames = sp.lambdify(q, [e for T in Ts for e in T[:3, :]], modules="numpy", cse=True)
-    f_foot = sp.lambdify(q, list(Ts[-1][:3, 3]), modules="numpy", cse=True)
-    f_jac = sp.lambdify(q, list(J), modules="numpy", cse=True)
+    f_frames = sp.lambdify(q, [e for T in Ts for e in T[:3, :]], modules=_TRIG, cse=True)
+    f_foot = sp.lambdify(q, list(Ts[-1][:3, 3]), modules=_TRIG, cse=True)
+    f_jac = sp.lambdify(q, list(J), modules=_TRIG, cse=True)
     return f_frames, f_foot, f_jac
 
 

@@ -3,7 +3,7 @@
 Not a test: nothing here asserts a time. Run it on an otherwise idle machine;
 each figure is the best of a few repeats (min), which is the least noisy
 estimate of what the code costs. Per-topic rows come from tests/bench_*.py
-modules, each exposing rows() -> [(label, measured text)].
+modules, each exposing rows() -> [(label, measured text)] and timing with `best` from here.
 """
 
 import glob
@@ -50,6 +50,7 @@ print(time.perf_counter() - t0)
 
 
 def best(f, repeat=3):
+    """The least of `repeat` wall times of f(), in s: the least noisy estimate of what f costs."""
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -77,39 +78,25 @@ def core_rows():
     hu.jacobian(q[:10])
     t_hu = best(lambda: hu.jacobian(q))
     rows.append(("jacobian() over 10^6 configurations, one call (target <= 0.5 s)",
-                 f"{t_hu:.3f} s = {t_hu / 1e6 * 1e9:.0f} ns per configuration"))
+                 f"{t_hu:.3f} s = {t_hu / 1e6 * 1e9:.0f} ns per configuration "
+                 "(against Pinocchio: the bench_pinocchio rows below)"))
 
-    try:
-        import pinocchio as pin
-        model, foot = hu.pinocchio_model()
-    except (ImportError, AttributeError) as exc:
-        rows.append(("Pinocchio computeFrameJacobian, Python loop", f"not measured: {exc}"))
-        return rows
-    data = model.createData()
-    qs = q[:10**4]
-
-    def pin_loop():
-        for qi in qs:
-            pin.computeFrameJacobian(model, data, qi, foot, pin.LOCAL_WORLD_ALIGNED)
-
-    t_pin = best(pin_loop) / len(qs)
-    rows.append(("Pinocchio computeFrameJacobian, Python loop over 10^4 configurations",
-                 f"{t_pin * 1e9:.0f} ns per configuration; the helper's jacobian() is "
-                 f"{t_pin / (t_hu / 1e6):.0f}x faster per configuration (target >= 5x)"))
     return rows
 
 
 def nbval_rows():
     rows = []
-    nbs = sorted(glob.glob(str(ROOT / "notebooks" / "0[1-3]-*.ipynb")))
-    cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--nbval", "--nbval-current-env",
-           "--nbval-sanitize-with", str(ROOT / "tests" / "sanitize.cfg"), *nbs]
     env = dict(os.environ, PYTHONHASHSEED="0", MPLBACKEND="Agg")
-    t0 = time.perf_counter()
-    res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
-    wall = time.perf_counter() - t0
-    status = "passed" if res.returncode == 0 else f"FAILED (exit {res.returncode})"
-    rows.append((f"notebooks 01-03 under nbval, {len(nbs)} notebooks (target <= 20 s)", f"{wall:.1f} s, {status}"))
+    for label, pattern, target in (("notebooks 01-03", "0[1-3]-*.ipynb", " (target <= 20 s)"),
+                                   ("all notebooks", "[0-9][0-9]-*.ipynb", "")):
+        nbs = sorted(glob.glob(str(ROOT / "notebooks" / pattern)))
+        cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--nbval", "--nbval-current-env",
+               "--nbval-sanitize-with", str(ROOT / "tests" / "sanitize.cfg"), *nbs]
+        t0 = time.perf_counter()
+        res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
+        wall = time.perf_counter() - t0
+        status = "passed" if res.returncode == 0 else f"FAILED (exit {res.returncode})"
+        rows.append((f"{label} under nbval, {len(nbs)} notebooks, wall time{target}", f"{wall:.1f} s, {status}"))
     return rows
 
 

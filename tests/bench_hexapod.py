@@ -3,16 +3,14 @@
 Not a test: nothing asserts a time. Each figure is the best of a few repeats.
 """
 
-import os
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import hexleg_utils as hu  # noqa: E402
+from bench import best, run_python  # noqa: E402
 
 # a fresh interpreter: the first gait also lambdifies fk from the symbolic chain (cached afterwards)
 COLD_GAIT = """
@@ -24,24 +22,13 @@ print(time.perf_counter() - t0)
 """
 
 
-def _best(f, repeat=5):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def rows():
     """[(label, measured text)]: the 10-cycle default gait, warm and in a cold interpreter; plus its checks."""
     gait = hu.tripod_gait(cycles=10)
     n = len(gait.t)
-    warm = _best(lambda: hu.tripod_gait(cycles=10))
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    cold = min(float(subprocess.run([sys.executable, "-c", COLD_GAIT], capture_output=True, text=True,
-                                    env=env, check=True).stdout) for _ in range(3))
-    margin = _best(lambda: hu.support_margin(gait.feet, gait.stance, gait.body_xyz), repeat=3)
+    warm = best(lambda: hu.tripod_gait(cycles=10), repeat=5)
+    cold = min(run_python(COLD_GAIT)[0] for _ in range(3))
+    margin = best(lambda: hu.support_margin(gait.feet, gait.stance, gait.body_xyz), repeat=3)
     return [
         (f"tripod_gait(cycles=10): {n} samples x 6 legs, closed-form ik + fk (target <= 1 s)",
          f"{warm * 1e3:.1f} ms warm; {cold:.2f} s in a fresh interpreter (includes lambdifying fk once)"),

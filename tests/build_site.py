@@ -10,8 +10,10 @@ changed), unless --no-execute is given.
 
     python tests/build_site.py [--out build/site] [--build build] [--no-execute]
 
-The pages load MathJax from its CDN (nbconvert's default), so formulas need a network connection;
-the animations and everything else work offline.
+The site works offline: formulas are typeset by a copy of MathJax 2.7 (from the
+jupyter-server-mathjax package in environment.txt) placed in build/site/mathjax/, instead of
+nbconvert's default CDN, and nbconvert's require.js line (a CDN script that only widget and
+JavaScript outputs would use; the course has none that need it) is left out.
 """
 
 import argparse
@@ -30,6 +32,8 @@ ANIMATIONS = {   # notebook -> the animation it exports to build/
     "07-hexapod-tripod-gait.ipynb": "hexapod-tripod.html",
 }
 LIVE_VIEWER = re.compile(r'<iframe src="http://127\.0\.0\.1:\d+/static/"')
+MATHJAX_URL = "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"   # relative to the site
+REQUIRE_JS = re.compile(r'<script src="https://[^"]*require\.min\.js"></script>\n?')
 
 
 def course_notebooks():
@@ -81,7 +85,8 @@ def ensure_animations(build, execute):
 def page_html(path, animation):
     """A notebook as one HTML page; links to notebooks and to ../build/ rewritten for the site."""
     from nbconvert import HTMLExporter
-    body, _ = HTMLExporter(template_name="lab").from_filename(str(path))
+    body, _ = HTMLExporter(template_name="lab", mathjax_url=MATHJAX_URL).from_filename(str(path))
+    body = REQUIRE_JS.sub("", body)
     body = re.sub(r'href="(\d\d-[\w-]+)\.ipynb', r'href="\1.html', body)
     body = body.replace('href="../build/', 'href="')
     if animation is not None:
@@ -124,6 +129,8 @@ def build_site(out, build, execute=True):
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
+    import jupyter_server_mathjax
+    shutil.copytree(Path(jupyter_server_mathjax.__file__).parent / "static", out / "mathjax")
     items, frames = [], []
     for path in notebooks:
         nb = nbformat.read(path, as_version=4)

@@ -268,7 +268,7 @@ def test_site_index_lists_the_course_in_order_and_plays_the_animation(browser, t
 
     page = browser.new_page(viewport={"width": 1000, "height": 900})
     seen = Requests(page)
-    blocked = []                       # nbconvert pages load MathJax from a CDN: keep it off the network
+    blocked = []                       # the site must work offline: any http(s) request is refused and recorded
     page.route(re.compile(r"^(https?|wss?)://"), lambda route: (blocked.append(route.request.url), route.abort()))
     page.goto(index.as_uri())
     links = page.locator("#notebooks a")
@@ -294,6 +294,12 @@ def test_site_index_lists_the_course_in_order_and_plays_the_animation(browser, t
     assert "07-hexapod-tripod-gait.html" in hrefs and "05-resolved-rate-step.html" in hrefs
     assert all((site / h.split("#")[0]).is_file() for h in hrefs if "://" not in h and not h.startswith("#")), hrefs
     page.screenshot(path=SHOTS / "site-notebook-06.png")
+
+    page.goto((site / "03-jacobian.html").as_uri())            # formulas typeset by the site's own MathJax
+    page.wait_for_function("() => window.MathJax && MathJax.Hub && MathJax.Hub.queue.pending === 0"
+                           " && document.querySelectorAll('.MathJax_Display, .MathJax').length > 20",
+                           timeout=30_000)
     page.close()
+    assert blocked == [], blocked
     assert seen.errors == []
     assert all(u.startswith(("file://", "data:", "blob:")) for u in seen.urls if u not in blocked)

@@ -235,3 +235,13 @@ def test_ik_rejects_unknown_knee_and_tables_without_a_closed_form():
         hu.ik([150, 0, -100], knee="sideways")
     with pytest.raises(ValueError, match="closed form"):
         hu.ik([150, 0, -100], table=hu.DHTable(a=(50, 100, 100), alpha=(0, 0, 0)))
+
+
+def test_half_angle_sine_and_cosine_equal_numpy_to_rounding(rng_seed):
+    # the numeric functions take sin and cos from one tan of the half angle (faster than np.sin);
+    # 2e-15 absolute is a few ulps of 1: invisible at 250 mm (5e-13 mm)
+    x = np.concatenate([np.random.default_rng(rng_seed).uniform(-50, 50, 10**5),
+                        np.pi * np.arange(-8, 9) / 2, np.nextafter(np.pi, 0) * np.array([-1, 1]), [0.0, 1e-300]])
+    np.testing.assert_allclose(hu._half_angle_sin(x), np.sin(x), rtol=0, atol=2e-15)
+    np.testing.assert_allclose(hu._half_angle_cos(x), np.cos(x), rtol=0, atol=2e-15)
+    assert hu._half_angle_sin(0.3) == math.sin(0.3) and hu._half_angle_cos(0.3) == math.cos(0.3)
