@@ -510,11 +510,11 @@ def ik(p, table=LEG, knee="up"):
            or "down" (q3 <= 0).
 
     The hip angle is q1 = atan2(y, x): the coxa points at the foot. The other
-    hip branch, q1 + pi, asks the leg to reach back over its own hip and is
-    left as an exercise.
+    hip branch, q1 + pi, has the leg reach back over its own hip; ik does not
+    return it.
     Raises ValueError naming the target and the reachable range when p is out of
-    reach or not finite. Derived in notebooks/01-dh-table.ipynb (workspace) and
-    checked against ``fk`` in tests/test_kinematics.py.
+    reach or not finite. Derived in notebooks/01-dh-table.ipynb (section 8, the leg
+    plane) and checked against ``fk`` in tests/test_kinematics.py.
 
     >>> ik([150, 0, -100]).round(4)  # knee up: femur level, tibia straight down
     array([0.    , 0.    , 1.5708])

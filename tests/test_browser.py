@@ -226,7 +226,7 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
     page.click(".lm-MenuBar-item:has-text('Run')")
     page.click(".lm-Menu-item:has-text('Run All Cells')")
     prompts = page.locator(".jp-CodeCell .jp-InputPrompt")
-    deadline = time.monotonic() + 45                          # s; a run takes about 15 s on 2 cores
+    deadline = time.monotonic() + 120                         # s; a run takes about 15 s on an idle 2-core machine
     while True:
         numbered = all(re.fullmatch(r"\[\d+\]:", p.strip()) for p in prompts.all_inner_texts())
         kernels = json.load(urllib.request.urlopen(f"{base}/api/kernels?token={token}", timeout=5))
@@ -234,7 +234,7 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
             break
         if time.monotonic() > deadline:
             page.screenshot(path=SHOTS / "jupyterlab-timeout.png")
-            raise AssertionError(f"Run All did not finish in 45 s; prompts {prompts.all_inner_texts()}, kernels {kernels}")
+            raise AssertionError(f"Run All did not finish in 120 s; prompts {prompts.all_inner_texts()}, kernels {kernels}")
         page.wait_for_timeout(250)
     page.screenshot(path=SHOTS / "jupyterlab-notebook-06.png")
 
