@@ -8,6 +8,7 @@ gets a failure, so a missing tool can never pass unnoticed.
 import os
 import shutil
 
+import numpy as np
 import pytest
 
 
@@ -26,3 +27,39 @@ def require_tool(name, install):
 def rng_seed():
     """The one seed for randomised tests, so a failure reproduces."""
     return 20261213
+
+
+# ------------------------------------------------------------------ real browser (tests/test_browser*.py)
+
+@pytest.fixture(scope="session")
+def browser():
+    """One headless Chromium for every browser test of the run (Playwright, software WebGL)."""
+    from browser_support import CHROMIUM_ARGS, SHOTS
+    executable = require_tool("chromium", "apt-get install chromium")
+    from playwright.sync_api import sync_playwright
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    with sync_playwright() as pw:
+        chromium = pw.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
+        yield chromium
+        chromium.close()
+
+
+@pytest.fixture(scope="session")
+def empty_scene(browser, tmp_path_factory):
+    """Pixels of an empty exported Meshcat scene: the baseline a drawn leg or hexapod must differ from."""
+    from browser_support import SHOTS, changed_fraction, export_scene, open_scene, screenshot_until
+
+    page, _ = open_scene(browser, export_scene(tmp_path_factory.mktemp("empty") / "empty.html"))
+    previous = []
+
+    def drawn_and_still(img):
+        # drawn: the sky gradient runs down the left edge (an undrawn canvas is one colour);
+        # still: nothing changed since the last screenshot, so the first frames are done
+        drawn = np.ptp(img[:, 0], axis=0).max() > 60
+        still = bool(previous) and changed_fraction(img, previous[-1]) < 1e-3
+        previous.append(img)
+        return drawn and still
+
+    shot = screenshot_until(page, drawn_and_still, path=SHOTS / "empty-scene.png")
+    page.close()
+    return shot

@@ -1,7 +1,7 @@
 """Real-browser tests: the exported animation, JupyterLab running notebook 06, and the course site.
 
-Chromium (Debian's, /usr/bin/chromium) is driven by Playwright for Python; WebGL runs on
-SwiftShader, so no GPU is needed. Screenshots land in build/screenshots/ for people to look at.
+Chromium is driven by Playwright (fixtures `browser` and `empty_scene` in conftest.py, helpers in
+browser_support.py). Screenshots land in build/screenshots/ for people to look at.
 Without chromium a person gets a skip that says how to install it; under CI=true it fails.
 """
 
@@ -18,131 +18,51 @@ import urllib.request
 from pathlib import Path
 
 import nbformat
-import numpy as np
 import pytest
 
 import hexleg_utils as hu
-from conftest import require_tool
+from browser_support import (REPO, SHOTS, Requests, changed_fraction, export_scene, leg_coloured, open_scene,
+                             screenshot_until)
 
-REPO = Path(__file__).resolve().parents[1]
-SHOTS = REPO / "build" / "screenshots"
-CHROMIUM_ARGS = [
-    "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",   # software WebGL
-    "--no-sandbox",                                                              # we run as root
-    "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
-]
-VIEW = {"width": 640, "height": 400}
-
-
-@pytest.fixture(scope="module")
-def browser():
-    executable = require_tool("chromium", "apt-get install chromium")
-    from playwright.sync_api import sync_playwright
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    with sync_playwright() as pw:
-        chromium = pw.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
-        yield chromium
-        chromium.close()
-
-
-class Requests:
-    """Every request a page makes, and every script error it throws."""
-
-    def __init__(self, page):
-        self.urls, self.errors = [], []
-        page.on("request", lambda request: self.urls.append(request.url))
-        page.on("pageerror", lambda error: self.errors.append(str(error)))
-
-    def outside(self, *allowed_prefixes):
-        return [u for u in self.urls if not u.startswith(allowed_prefixes)]
-
-
-def pixels(png_bytes):
-    from PIL import Image
-    import io
-    return np.asarray(Image.open(io.BytesIO(png_bytes)).convert("RGB")).astype(int)
-
-
-def changed_fraction(a, b):
-    """Fraction of pixels whose colour differs by more than 24 of 255 in some channel (above anti-aliasing noise)."""
-    return float(np.mean(np.abs(a - b).max(axis=-1) > 24))
-
-
-def leg_coloured(img):
-    """Pixels the orange coxa or the green tibia could give: saturated, not blue (sky) and not grey (ground)."""
-    r, g, b = img[..., 0], img[..., 1], img[..., 2]
-    saturated = img.max(axis=-1) - img.min(axis=-1) > 60
-    orange = (r > g) & (g > b) & (r - b > 80)
-    green = (g > r) & (g > b + 40)
-    return int(np.sum(saturated & (orange | green)))
+# The orange coxa and green tibia of one leg at the course's camera: about 2700 pixels at 640 x 400,
+# against under 100 in the empty scene (where only meshcat's thin red and green axes have such colours).
+LEG_DRAWN = 1500
 
 
 def build_leg_step_html(path):
     """The scene of notebook 06, built through the helper, exported to `path`."""
     t, q, p = hu.leg_step()
-    vis = hu.start_viewer()
-    try:
+
+    def draw(vis):
         hu.add_ground(vis, z_mm=hu.STANCE_FOOT[2], size_mm=(500, 500))
         hu.add_leg(vis, "leg", q=q[0])
         hu.add_triad(vis, "leg/hip_triad", length_mm=100)
         hu.add_path(vis, p, "leg/foot_path")
         hu.frame_camera(vis, target_mm=[95, 0, -40], eye_mm=[365, -270, 70], zoom=1.8)
         hu.animate_leg(vis, q[::20], fps=50)
-        return hu.export_html(vis, path)
-    finally:
-        hu.stop_viewer(vis)
 
-
-def build_empty_html(path):
-    vis = hu.start_viewer()
-    try:
-        return hu.export_html(vis, path)
-    finally:
-        hu.stop_viewer(vis)
-
-
-@pytest.fixture(scope="module")
-def empty_scene(browser, tmp_path_factory):
-    """A screenshot of an empty Meshcat scene, the baseline a drawn leg must differ from."""
-    html = build_empty_html(tmp_path_factory.mktemp("empty") / "empty.html")
-    page = browser.new_page(viewport=VIEW)
-    page.goto(html.as_uri())
-    page.wait_for_selector("canvas")
-    page.wait_for_timeout(1000)
-    shot = page.screenshot(path=SHOTS / "empty-scene.png")
-    page.close()
-    return pixels(shot)
+    return export_scene(path, draw)
 
 
 def test_leg_step_html_draws_the_leg_and_plays_with_no_network(browser, empty_scene, tmp_path):
-    html = build_leg_step_html(tmp_path / "leg-step.html")
-    page = browser.new_page(viewport=VIEW)
-    seen = Requests(page)
-    page.goto(html.as_uri())
-    page.wait_for_selector("canvas")
-    page.wait_for_timeout(1500)                               # ms: first frames drawn, animation playing
-    first = pixels(page.screenshot(path=SHOTS / "leg-step.png"))
-    # The step loops with a period of exactly 1 s, so two pictures taken a whole number of seconds
-    # apart show the same pose. Take five more over the next 1.2 s instead: whatever the phase, some
-    # are far from the first pose (swing vs stance).
-    later = []
-    for i in range(5):
-        page.wait_for_timeout(240)
-        later.append(page.screenshot())
+    page, seen = open_scene(browser, build_leg_step_html(tmp_path / "leg-step.html"))
+    first = screenshot_until(page, lambda img: leg_coloured(img) > LEG_DRAWN, path=SHOTS / "leg-step.png")
+    # The step loops with a period of exactly 1 s, so two pictures a whole number of seconds apart show
+    # the same pose; screenshots every 240 ms (plus the time each takes) soon catch another phase
+    # (swing vs stance). Up to a few % of the pixels then differ; on a still page none do.
+    later = screenshot_until(page, lambda img: changed_fraction(first, img) > 0.01,
+                             path=SHOTS / "leg-step-later.png")
     page.close()
 
     assert seen.errors == []
     assert seen.outside("file://", "data:", "blob:") == [], "the exported file must make no network request"
     # the leg is drawn: the picture differs clearly from an empty scene (the leg and the ground cover
-    # about half of it), and the orange coxa and green tibia are there: about 2700 pixels at 640 x 400,
-    # against under 100 in the empty scene (where only meshcat's thin red and green axes have such colours)
+    # about half of it), and the orange coxa and green tibia are there
     assert changed_fraction(first, empty_scene) > 0.10
     assert leg_coloured(empty_scene) < 200
-    assert leg_coloured(first) > 1500
-    # the animation advances: the leg moves (up to a few % of the pixels change; on a still page none do)
-    moved = [changed_fraction(first, pixels(png)) for png in later]
-    (SHOTS / "leg-step-later.png").write_bytes(later[int(np.argmax(moved))])
-    assert max(moved) > 0.01, moved
+    assert leg_coloured(first) > LEG_DRAWN
+    # the animation advances: the leg moves
+    assert changed_fraction(first, later) > 0.01
 
 
 # ---------------------------------------------------------------- JupyterLab
@@ -185,7 +105,7 @@ def jupyterlab(tmp_path):
         env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     base = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 90                 # s: about 3 s on an idle machine
         while True:
             try:
                 urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2)
@@ -210,23 +130,23 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
     page = browser.new_page(viewport={"width": 1280, "height": 900})
     seen = Requests(page)
     page.goto(f"{base}/lab/tree/06-meshcat-animation.ipynb?token={token}")
-    page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=30_000)
-    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=30_000)
+    page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=60_000)
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=60_000)
 
     notebook = nbformat.read(course / "notebooks" / "06-meshcat-animation.ipynb", as_version=4)
     n_code = sum(cell.cell_type == "code" for cell in notebook.cells)
     page.wait_for_function("n => document.querySelectorAll('.jp-CodeCell .jp-InputPrompt').length === n",
-                           arg=n_code, timeout=30_000)                 # every cell rendered
+                           arg=n_code, timeout=60_000)                 # every cell rendered
     # as a student: Edit -> Clear Outputs of All Cells (so the committed prompts [1]..[n] cannot pass
     # for a finished run), then Run -> Run All Cells
     page.click(".lm-MenuBar-item:has-text('Edit')")
     page.click(".lm-Menu-item:has-text('Clear Outputs of All Cells')")
     page.wait_for_function("() => [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')]"
-                           ".every(p => !/\\d/.test(p.textContent))", timeout=10_000)
+                           ".every(p => !/\\d/.test(p.textContent))", timeout=30_000)
     page.click(".lm-MenuBar-item:has-text('Run')")
     page.click(".lm-Menu-item:has-text('Run All Cells')")
     prompts = page.locator(".jp-CodeCell .jp-InputPrompt")
-    deadline = time.monotonic() + 120                         # s; a run takes about 15 s on an idle 2-core machine
+    deadline = time.monotonic() + 180                         # s; a run takes about 15 s on an idle 2-core machine
     while True:
         numbered = all(re.fullmatch(r"\[\d+\]:", p.strip()) for p in prompts.all_inner_texts())
         kernels = json.load(urllib.request.urlopen(f"{base}/api/kernels?token={token}", timeout=5))
@@ -234,7 +154,7 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
             break
         if time.monotonic() > deadline:
             page.screenshot(path=SHOTS / "jupyterlab-timeout.png")
-            raise AssertionError(f"Run All did not finish in 120 s; prompts {prompts.all_inner_texts()}, kernels {kernels}")
+            raise AssertionError(f"Run All did not finish in 180 s; prompts {prompts.all_inner_texts()}, kernels {kernels}")
         page.wait_for_timeout(250)
     page.screenshot(path=SHOTS / "jupyterlab-notebook-06.png")
 
@@ -245,11 +165,10 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
 
     viewer = page.locator("iframe[src*='127.0.0.1'][src*='/static/']")
     assert viewer.count() == 1
-    page.wait_for_timeout(1000)                               # ms: the viewer draws a few frames
-    shot = pixels(viewer.screenshot(path=SHOTS / "jupyterlab-viewer.png"))
+    shot = screenshot_until(viewer, lambda img: leg_coloured(img) > LEG_DRAWN, path=SHOTS / "jupyterlab-viewer.png")
     page.close()
 
-    assert leg_coloured(shot) > 1500                          # the orange coxa and green tibia are drawn
+    assert leg_coloured(shot) > LEG_DRAWN                     # the orange coxa and green tibia are drawn
     h, w = min(shot.shape[0], empty_scene.shape[0]), min(shot.shape[1], empty_scene.shape[1])
     assert changed_fraction(shot[:h, :w], empty_scene[:h, :w]) > 0.10
     assert seen.outside(base, "http://127.0.0.1:", "ws://127.0.0.1:", "data:", "blob:") == []
@@ -281,9 +200,8 @@ def test_site_index_lists_the_course_in_order_and_plays_the_animation(browser, t
 
     frame = page.locator("iframe[src='leg-step.html']")
     frame.scroll_into_view_if_needed()
-    page.wait_for_timeout(1500)                                  # ms: the embedded viewer draws
-    shot = pixels(frame.screenshot(path=SHOTS / "site-index-animation.png"))
-    assert leg_coloured(shot) > 1500
+    shot = screenshot_until(frame, lambda img: leg_coloured(img) > LEG_DRAWN, path=SHOTS / "site-index-animation.png")
+    assert leg_coloured(shot) > LEG_DRAWN
 
     page.goto((site / "06-meshcat-animation.html").as_uri())
     title_06 = build_site.title(nbformat.read(REPO / "notebooks" / "06-meshcat-animation.ipynb", as_version=4))
@@ -298,7 +216,7 @@ def test_site_index_lists_the_course_in_order_and_plays_the_animation(browser, t
     page.goto((site / "03-jacobian.html").as_uri())            # formulas typeset by the site's own MathJax
     page.wait_for_function("() => window.MathJax && MathJax.Hub && MathJax.Hub.queue.pending === 0"
                            " && document.querySelectorAll('.MathJax_Display, .MathJax').length > 20",
-                           timeout=30_000)
+                           timeout=60_000)
     page.close()
     assert blocked == [], blocked
     assert seen.errors == []

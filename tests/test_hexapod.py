@@ -6,6 +6,7 @@ real slip (a single resolved-rate Euler step at 100 Hz already slips ~1e-2 mm). 
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -200,9 +201,18 @@ def test_leaving_the_workspace_names_the_leg_and_time():
 
 
 def test_breaking_a_joint_limit_names_the_leg_joint_and_time():
+    # at t = 0 leg 1 starts its swing a quarter step (30 mm) behind a neutral foothold only 20 mm out
+    # along its heading h: in its frame 0 the foot is at (20 - 30 cos h, 30 sin h), so q1 = atan2 of that,
+    # beyond pi/2 because 30 cos h > 20
+    h = hu.HEXAPOD_HIPS[0][2]
+    q1 = math.atan2(30 * math.sin(h), 20 - 30 * math.cos(h))
+    lo, hi = hu.JOINT_LIMITS[0]
     with pytest.raises(ValueError, match=r"leg 1 \(front-left\) breaks the limit of joint 1 at t = 0\.000 s: "
-                                         r"q1 = 1\.62\d+ rad, JOINT_LIMITS allow \[-1\.5708, 1\.5708\]"):
+                                         r"q1 = (\S+) rad, JOINT_LIMITS allow \[(\S+), (\S+)\]") as info:
         hu.tripod_gait(foot_reach=20.0, step_length=120.0)
+    shown = [float(x) for x in re.search(r"q1 = (\S+) rad, JOINT_LIMITS allow \[(\S+), (\S+)\]",
+                                          str(info.value)).groups()]
+    np.testing.assert_allclose(shown, [q1, lo, hi], rtol=1e-4)    # printed to 5 significant digits
 
 
 @pytest.mark.parametrize("kw, msg", [

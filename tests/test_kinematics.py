@@ -113,6 +113,8 @@ def test_symbolic_jacobian_linear_part_is_the_derivative_of_the_foot_position():
 # -------------------------------------------------------------------- numeric
 
 def test_fk_and_jacobian_match_the_symbolic_matrices_evaluated_by_sympy(rng_seed):
+    # 1e-9 mm (and mm/rad): evalf is good to ~15 digits, the lambdified float64 to ~1e-13 at 250 mm;
+    # any wrong term is off by mm
     rng = np.random.default_rng(rng_seed)
     q_sym, a_sym, _ = hu.dh_symbols(3)
     T3, J = hu.symbolic_transforms()[-1], hu.symbolic_jacobian()
@@ -145,6 +147,8 @@ def test_jacobian_matches_central_finite_differences_of_fk(rng_seed):
 
 
 def test_jacobian_angular_part_matches_the_derivative_of_the_foot_rotation(rng_seed):
+    # central differences of R (entries <= 1) with h = 1e-6 rad: truncation ~h^2 = 1e-12, rounding
+    # ~eps / h = 2e-10 (seen: 3e-10); 1e-8 rad/rad leaves a 30x margin
     rng = np.random.default_rng(rng_seed)
     h = 1e-6
     for q in rng.uniform(-math.pi, math.pi, (20, 3)):
@@ -153,7 +157,7 @@ def test_jacobian_angular_part_matches_the_derivative_of_the_foot_rotation(rng_s
             dR = (hu.frames(q + h * e)[-1, :3, :3] - hu.frames(q - h * e)[-1, :3, :3]) / (2 * h)
             W = dR @ R.T   # skew matrix of the angular velocity per unit joint rate
             omega = np.array([W[2, 1], W[0, 2], W[1, 0]])
-            np.testing.assert_allclose(hu.jacobian(q)[3:, i], omega, atol=1e-7)
+            np.testing.assert_allclose(hu.jacobian(q)[3:, i], omega, atol=1e-8)
 
 
 def test_numeric_functions_accept_any_leading_batch_shape(rng_seed):
@@ -194,9 +198,11 @@ def test_ik_inverts_fk_over_the_workspace_on_both_knee_branches(rng_seed, knee):
     q = sample_workspace(rng, 5000, knee)
     assert len(q) > 1000
     q_back = hu.ik(hu.fk(q), knee=knee)
-    # same joint angles, modulo 2 pi (the closed form returns angles in (-pi, pi])
-    np.testing.assert_allclose(np.angle(np.exp(1j * (q_back - q))), 0, atol=1e-7)
-    # and the same foot position: fk(ik(p)) = p
+    # same joint angles, modulo 2 pi (the closed form returns angles in (-pi, pi]). fk leaves ~1e-13 mm
+    # of rounding in p; the closed form magnifies it by at most r / (a2 a3 sin q3) and 1 / reach
+    # (sin q3 >= sin 0.02, reach > 1 mm): ~1e-13 rad (seen: 3e-14), so 1e-10 rad is a wide margin
+    np.testing.assert_allclose(np.angle(np.exp(1j * (q_back - q))), 0, atol=1e-10)
+    # and the same foot position: fk(ik(p)) = p, to rounding at 250 mm (seen: 7e-13 mm)
     np.testing.assert_allclose(hu.fk(q_back), hu.fk(q), atol=1e-9)
     assert np.all(q_back[:, 2] >= 0) if knee == "up" else np.all(q_back[:, 2] <= 0)
 

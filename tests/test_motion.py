@@ -6,6 +6,7 @@ Coarse time steps (4 and 8 ms) keep the runs short; the bounds below say why the
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -130,8 +131,8 @@ def test_pinv6_error_depends_on_the_length_unit_but_jv_does_not():
     assert rel(hu.LEG, v_mm, "jv") < 1e-12 and rel(leg_m, v_mm * hu.MM_TO_M, "jv") < 1e-12
 
 
-def test_clik_feedback_cuts_euler_drift():
-    open_loop = run("jv", "euler", 4e-3)[0]
+def test_clik_feedback_cuts_euler_drift(seed_runs):
+    open_loop = seed_runs["jv", "euler", 4e-3][0]
     closed = run("jv", "euler", 4e-3, gain=10.0)[0]
     assert closed < open_loop / 5      # e' = -K e bounds the drift at about (drift rate) / K
 
@@ -186,18 +187,24 @@ def test_dls_starting_exactly_at_the_straight_knee_is_finite_and_jv_refuses():
 
 # -------------------------------------------------------------------------------- refusals
 
-def test_unreachable_paths_raise_a_clear_error():
+def test_unreachable_paths_raise_a_clear_error_at_the_first_sample_out_of_reach():
     t = np.linspace(0.0, 2.0, 101)
-    with pytest.raises(ValueError, match=r"foot_velocity leaves the workspace at t = 1\.48 s"):
+    # the foot moves along x0 at 50 mm/s from STANCE_FOOT (y = 0, so joint 2 stays at (a1, 0, 0)): it is out
+    # of reach once (x - a1)^2 + z^2 > r_max^2; the error names the first sample after that
+    x0, _, z0 = hu.STANCE_FOOT
+    t_out = (hu.LEG.a[0] + math.sqrt(hu.reach_range()[1] ** 2 - z0 ** 2) - x0) / 50.0
+    first_out = re.escape(f"{t[t > t_out][0]:.6g}")                    # 1.48 s: 1.464 s rounded up to the grid
+    with pytest.raises(ValueError, match=rf"foot_velocity leaves the workspace at t = {first_out} s"):
         hu.resolved_rate(hu.ik(hu.STANCE_FOOT), lambda s: np.array([50.0, 0.0, 0.0]), t)
-    with pytest.raises(ValueError, match="foot_path leaves the workspace"):
+    with pytest.raises(ValueError, match=rf"foot_path leaves the workspace at t = {first_out} s"):
         hu.resolved_rate(hu.ik(hu.STANCE_FOOT), lambda s: np.array([50.0, 0.0, 0.0]), t, solver="dls",
                          gain=1.0, foot_path=lambda s: hu.STANCE_FOOT + np.array([50.0 * s, 0.0, 0.0]))
 
 
 def test_a_joint_beyond_its_servo_limit_is_reported():
     r = np.hypot(*hu.STANCE_FOOT[:2])
-    with pytest.raises(ValueError, match=r"joint 1 leaves its limit .* allow -1\.5708 to 1\.5708 rad"):
+    lo, hi = (re.escape(f"{x:.6g}") for x in hu.JOINT_LIMITS[0])
+    with pytest.raises(ValueError, match=rf"joint 1 leaves its limit .* allow {lo} to {hi} rad"):
         hu.resolved_rate(hu.ik(hu.STANCE_FOOT), lambda s: r * np.array([-np.sin(s), np.cos(s), 0.0]),
                          np.linspace(0.0, 3.0, 301))
     with pytest.raises(ValueError, match="q0: joint 3 leaves its limit"):
@@ -236,7 +243,7 @@ def test_a_single_time_returns_the_start():
 # ------------------------------------------------------------------------------- the step
 
 def test_step_path_is_continuous_periodic_and_on_the_ground_in_stance():
-    period, duty = 1.0, 0.5
+    period, duty, length, height = 1.0, 0.5, 60.0, 30.0                 # step_path's defaults
     for edge in (0.0, 0.5, 1.0):                                     # lift-off, touch-down, lift-off
         (p_a, p_b), (v_a, v_b) = hu.step_path(np.array([edge - 1e-9, edge + 1e-9]))
         np.testing.assert_allclose(p_a, p_b, atol=1e-6)              # 2e-9 s x |v| < 3e-7 mm
@@ -247,8 +254,9 @@ def test_step_path_is_continuous_periodic_and_on_the_ground_in_stance():
     np.testing.assert_allclose(hu.step_path(t, phase=0.5)[0], hu.step_path(t + 0.5)[0], atol=1e-9)
     stance = t >= (1 - duty) * period
     np.testing.assert_allclose(p[stance, 2], hu.STANCE_FOOT[2], atol=1e-12)
-    np.testing.assert_allclose(v[stance], [[0.0, -120.0, 0.0]] * int(stance.sum()), atol=1e-9)
-    assert abs(p[:, 2].max() - (hu.STANCE_FOOT[2] + 30.0)) < 1e-9
+    # stance: back along the default heading +y0 at step_length / (duty period)
+    np.testing.assert_allclose(v[stance], [[0.0, -length / (duty * period), 0.0]] * int(stance.sum()), atol=1e-9)
+    assert abs(p[:, 2].max() - (hu.STANCE_FOOT[2] + height)) < 1e-9
     # v is dp/dt: central differences with a 1e-6 s step (error ~ 1e-12 |p'''| plus rounding 1e-8)
     s = np.linspace(0.01, 0.99, 97)
     s = s[np.abs(s - 0.5) > 1e-3]                                    # not across the touch-down kink

@@ -195,4 +195,5 @@ def test_zero_a_with_offset_d_is_a_valid_link():
     q = np.array([0.7, -0.2])
     pin.framesForwardKinematics(model, data, q)
     np.testing.assert_allclose(data.oMf[foot].translation / hu.MM_TO_M, hu.fk(q, table), rtol=0, atol=TOL_MM)
-    np.testing.assert_allclose(model.inertias[1].lever, [0, 0, 0.03])
+    # the tube runs from o_0 up z_0 to o_1: its centre of mass is halfway, at d1 / 2, in m
+    np.testing.assert_allclose(model.inertias[1].lever, [0, 0, table.d[0] / 2 * hu.MM_TO_M], rtol=0, atol=1e-15)

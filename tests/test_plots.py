@@ -68,7 +68,7 @@ def test_draw_leg_rejects_a_bad_triad_length_before_drawing(triad_mm):
 
 def test_leg_axes_is_an_equal_cube_that_holds_every_configuration(rng_seed):
     ax = hu.leg_axes(_axes3d(), table=OTHER, title="t")
-    half = 30 + 80 + 120 + 20
+    half = sum(OTHER.a) + sum(abs(d) for d in OTHER.d)            # mm: the longest the chain can stretch
     for get in (ax.get_xlim, ax.get_ylim, ax.get_zlim):
         assert tuple(float(v) for v in get()) == (-half, half)
     np.testing.assert_allclose(ax.get_box_aspect() / ax.get_box_aspect()[0], 1.0)

@@ -237,14 +237,23 @@ def test_server_dies_when_the_kernel_that_started_it_is_killed():
         [sys.executable, "-c", "import time, hexleg_utils as hu\n"
          "vis = hu.start_viewer(); print(vis.window.server_proc.pid, flush=True); time.sleep(60)"],
         stdout=subprocess.PIPE, text=True)
-    server_pid = int(kernel.stdout.readline())
-    assert not process_gone(server_pid)
-    kernel.send_signal(signal.SIGKILL)                                           # no atexit, no cleanup
-    kernel.wait()
-    deadline = time.monotonic() + 10
-    while not process_gone(server_pid) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert process_gone(server_pid), "meshcat-server outlived the process that started it"
+    server_pid = None
+    try:
+        server_pid = int(kernel.stdout.readline())
+        assert not process_gone(server_pid)
+        kernel.send_signal(signal.SIGKILL)                                       # no atexit, no cleanup
+        kernel.wait()
+        deadline = time.monotonic() + 30                                         # s; ~0.1 s when idle
+        while not process_gone(server_pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert process_gone(server_pid), "meshcat-server outlived the process that started it"
+    finally:                                                                     # leave no process behind
+        if kernel.poll() is None:
+            kernel.kill()
+            kernel.wait()
+        kernel.stdout.close()
+        if server_pid is not None and not process_gone(server_pid):
+            os.kill(server_pid, signal.SIGKILL)
 
 
 def decoded_commands(html):
