@@ -18,7 +18,13 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+import pathlib
+import socket
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 
 import numpy as np
@@ -26,17 +32,16 @@ import sympy as sp
 from sympy.simplify.fu import TR10i
 
 __all__ = [
-    "DHTable", "LEG", "MM_TO_M",
-    "dh_transform", "exact_angle", "trig_simplify", "dh_symbols",
-    "symbolic_transforms", "symbolic_jacobian",
+    "MM_TO_M", "DHTable", "LEG",
+    "exact_angle", "dh_transform", "trig_simplify", "dh_symbols", "symbolic_transforms", "symbolic_jacobian",
     "latex_code", "numpy_code", "matlab_code", "matlab_function_block",
     "frames", "fk", "jacobian",
-    "ik", "reach_range",
+    "reach_range", "ik",
+    "draw_leg", "leg_axes", "zoom_leg_axes",
     "LinkSolid", "LINK_SOLIDS", "JOINT_SOLID", "FOOT_SOLID", "URDF_JOINT_LIMITS", "link_solids",
     "pinocchio_model", "pinocchio_geometry", "to_urdf",
-    "draw_leg", "leg_axes", "zoom_leg_axes",
     "JOINT_LIMITS", "STANCE_FOOT", "dls_damping", "joint_rates", "resolved_rate", "step_path", "leg_step",
-    "start_viewer", "stop_viewer", "viewer_running", "leg_solid_poses", "add_leg", "pose_leg",
+    "start_viewer", "viewer_running", "stop_viewer", "leg_solid_poses", "add_leg", "pose_leg",
     "add_ground", "add_triad", "add_path", "frame_camera", "animate", "animate_leg", "export_html",
     "HEXAPOD_LEG_NAMES", "HEXAPOD_TRIPODS", "HEXAPOD_BODY_MM", "HEXAPOD_HIPS", "hexapod_mounts",
     "body_pose", "TripodGait", "hexapod_feet", "tripod_gait", "support_margin", "stance_footholds",
@@ -111,7 +116,11 @@ class DHTable:
         return len(self.a)
 
     def rows(self):
-        """The table as rows (i, a_i mm, alpha_i rad, d_i mm), 1-based i, for printing."""
+        """The table as rows (i, a_i mm, alpha_i rad, d_i mm), 1-based i, for printing.
+
+        >>> LEG.rows()[0]
+        (1, 50.0, -1.5707963267948966, 0.0)
+        """
         return [(i + 1, self.a[i], self.alpha[i], self.d[i]) for i in range(self.n)]
 
 
@@ -123,6 +132,8 @@ LEG = DHTable(a=(50.0, 100.0, 100.0), alpha=(-math.pi / 2, 0.0, 0.0), d=(0.0, 0.
 
 def exact_angle(angle, max_denominator=12):
     """An angle in rad as an exact sympy multiple of pi when it is one, else a Float.
+
+    Derived in notebooks/01-dh-table.ipynb.
 
     >>> exact_angle(-math.pi / 2)
     -pi/2
@@ -164,7 +175,7 @@ def dh_transform(theta, d, a, alpha):
 def trig_simplify(expr):
     """Simplify a DH-chain expression to the compact form a student writes, fast.
 
-    Three steps, each cheap: expand; sin(q)^2 -> 1 - cos(q)^2 (the Pythagorean
+    Four steps, each cheap: expand; sin(q)^2 -> 1 - cos(q)^2 (the Pythagorean
     identity, so sin^2 + cos^2 disappears); then sympy's Fu rule TR10i, which
     folds cos(a)cos(b) - sin(a)sin(b) into cos(a + b); finally factor common
     terms. About 50x faster than ``sympy.simplify`` on the leg.
@@ -186,6 +197,8 @@ def trig_simplify(expr):
 
 def dh_symbols(n):
     """The symbols (q, a, d) of an n-joint chain: q1..qn (rad), a1..an and d1..dn (mm), all real.
+
+    Derived in notebooks/01-dh-table.ipynb.
 
     >>> dh_symbols(3)[0]
     (q1, q2, q3)
@@ -493,11 +506,29 @@ def _check_ik_table(table):
 def reach_range(table=LEG):
     """(r_min, r_max) mm: the distances from joint 2 that the foot can reach, |a2 - a3| and a2 + a3.
 
+    Derived in notebooks/01-dh-table.ipynb (section 8, the leg plane).
+
     >>> reach_range()
     (0.0, 200.0)
     """
     _check_ik_table(table)
     return abs(table.a[1] - table.a[2]), table.a[1] + table.a[2]
+
+
+def _leg_plane(p, table):
+    """Foot positions p (..., 3) mm, frame 0, seen from joint 2 in the leg plane: (r, h, dist, out).
+
+    r along the coxa and h downward (mm), dist = hypot(r, h) (mm), out (bool): dist outside
+    ``reach_range`` by more than 1e-9 of r_max (rounding). The one reach test of ik, resolved_rate
+    and tripod_gait.
+    """
+    x, y, z = np.moveaxis(p, -1, 0)
+    r = np.hypot(x, y) - table.a[0]
+    h = table.d[0] - z
+    dist = np.hypot(r, h)
+    lo, hi = reach_range(table)
+    tol = 1e-9 * hi
+    return r, h, dist, (dist > hi + tol) | (dist < lo - tol)
 
 
 def ik(p, table=LEG, knee="up"):
@@ -532,16 +563,11 @@ def ik(p, table=LEG, knee="up"):
     if not np.all(np.isfinite(p)):
         idx = tuple(int(i) for i in np.argwhere(~np.all(np.isfinite(p), axis=-1))[0])
         raise ValueError(f"ik: target p[{idx}] = {p[idx].tolist()} mm is not finite")
-    a1, a2, a3 = table.a
-    x, y, z = np.moveaxis(p, -1, 0)
-    q1 = np.arctan2(y, x)
-    r = np.hypot(x, y) - a1           # along the coxa, in the leg plane
-    h = table.d[0] - z                # downward from joint 2
-    dist = np.hypot(r, h)
-    lo, hi = reach_range(table)
-    tol = 1e-9 * hi
-    out = (dist > hi + tol) | (dist < lo - tol)
+    _, a2, a3 = table.a
+    q1 = np.arctan2(p[..., 1], p[..., 0])
+    r, h, dist, out = _leg_plane(p, table)
     if np.any(out):
+        lo, hi = reach_range(table)
         idx = tuple(int(i) for i in np.argwhere(out)[0]) if out.ndim else ()
         raise ValueError(
             f"ik: target p[{idx}] = {np.round(p[idx], 6).tolist()} mm is out of reach: it is "
@@ -557,6 +583,12 @@ def ik(p, table=LEG, knee="up"):
 
 _TRIAD_COLORS = ("tab:red", "tab:green", "tab:blue")   # x, y, z axes of a frame
 _frames_of = frames   # draw_leg's `frames` flag shadows the function inside it
+
+
+def _is_positive_number(x):
+    """True for a finite real number > 0 (not a string, not a bool): lengths, zooms, rates."""
+    return (isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+            and math.isfinite(x) and x > 0)
 
 
 def draw_leg(ax, q, table=LEG, frames=True, triad_mm=30.0, color="C0", label=None):
@@ -590,8 +622,7 @@ def draw_leg(ax, q, table=LEG, frames=True, triad_mm=30.0, color="C0", label=Non
     q = np.asarray(q, dtype=float)
     if q.shape != (table.n,):
         raise ValueError(f"draw_leg: q must have shape ({table.n},) (one configuration, rad), got shape {q.shape}")
-    is_length = isinstance(triad_mm, (int, float, np.integer, np.floating)) and math.isfinite(triad_mm) and triad_mm > 0
-    if frames and not is_length:
+    if frames and not _is_positive_number(triad_mm):
         raise ValueError(f"draw_leg: triad_mm must be a positive length in mm, got {triad_mm!r}")
     T = _frames_of(q, table)
     o = T[:, :3, 3]
@@ -650,7 +681,7 @@ def zoom_leg_axes(ax, points_mm, margin_mm=40.0):
     if p.ndim == 0 or p.shape[-1] != 3 or p.size == 0 or not np.all(np.isfinite(p)):
         raise ValueError(f"zoom_leg_axes: points_mm must be finite points of shape (..., 3) in mm, got shape "
                          f"{np.shape(points_mm)}")
-    if not (math.isfinite(margin_mm) and margin_mm > 0):
+    if not _is_positive_number(margin_mm):
         raise ValueError(f"zoom_leg_axes: margin_mm must be a positive length in mm, got {margin_mm!r}")
     p = p.reshape(-1, 3)
     lo, hi = p.min(axis=0), p.max(axis=0)
@@ -679,6 +710,10 @@ class LinkSolid:
     density_kg_m3 : float, kg/m^3 -- material density (None: visual only, no mass).
     material : str -- what the density is.
     rgba : (r, g, b, a), each in [0, 1] -- colour, shared by Pinocchio, URDF and Meshcat.
+    Derived in notebooks/04-pinocchio-crosscheck.ipynb.
+
+    >>> LINK_SOLIDS[1].name, LINK_SOLIDS[1].diameter_mm, LINK_SOLIDS[1].wall_mm
+    ('femur', 20.0, 2.0)
     """
 
     name: str
@@ -721,6 +756,8 @@ def link_solids(table=LEG):
     """The n ``LinkSolid`` s of a table's links: LINK_SOLIDS for a 3-row table, else
     LINK_SOLIDS[i % 3] renamed "link1".."linkn".
 
+    Derived in notebooks/04-pinocchio-crosscheck.ipynb.
+
     >>> [s.name for s in link_solids()]
     ['coxa', 'femur', 'tibia']
     >>> [s.name for s in link_solids(DHTable(a=(1, 2), alpha=(0, 0)))]
@@ -730,8 +767,26 @@ def link_solids(table=LEG):
         raise ValueError(f"expected a DHTable, got {type(table).__name__}")
     if table.n == len(LINK_SOLIDS):
         return LINK_SOLIDS
-    from dataclasses import replace
     return tuple(replace(LINK_SOLIDS[i % 3], name=f"link{i + 1}") for i in range(table.n))
+
+
+def _solid_m(solid):
+    """(outer radius, inner radius, length) of a ``LinkSolid`` in metres; None where the solid has none."""
+    r_out = solid.diameter_mm / 2 * MM_TO_M
+    r_in = None if solid.wall_mm is None else r_out - solid.wall_mm * MM_TO_M
+    length = None if solid.length_mm is None else solid.length_mm * MM_TO_M
+    return r_out, r_in, length
+
+
+@functools.lru_cache(maxsize=None)
+def _dh_row_m(table, i):
+    """Tz(d_i) Tx(a_i) Rx(alpha_i) = ``dh_transform(0, d_i, a_i, alpha_i)`` of row i (0-based), (4, 4),
+    translation in metres: DH frame i in the body frame of joint i (the q-independent part of A_i).
+    Cached (sympy is slow to build it), so read-only."""
+    T = np.array(dh_transform(0, table.d[i], table.a[i], table.alpha[i]), dtype=float)
+    T[:3, 3] *= MM_TO_M
+    T.setflags(write=False)
+    return T
 
 
 def _link_geometry_m(table):
@@ -739,16 +794,14 @@ def _link_geometry_m(table):
     (solid, length L, segment end (a_i, 0, d_i), mass kg, COM, 3x3 inertia at the COM kg*m^2)."""
     out = []
     for i, solid in enumerate(link_solids(table)):
-        a, d = table.a[i] * MM_TO_M, table.d[i] * MM_TO_M
-        length = math.hypot(a, d)
+        end = _dh_row_m(table, i)[:3, 3]                     # (a_i, 0, d_i), m
+        length = math.hypot(end[0], end[2])
         if length == 0.0:
             raise ValueError(
                 f"pinocchio_model / to_urdf: row {i + 1} has a = d = 0, so link {solid.name!r} has no length for its "
                 f"solid (a tube from o_{i} to o_{i + 1}); a Pinocchio/URDF leg needs hypot(a_i, d_i) > 0 mm")
-        r_out = solid.diameter_mm / 2 * MM_TO_M
-        r_in = r_out - solid.wall_mm * MM_TO_M
+        r_out, r_in, _ = _solid_m(solid)
         mass = solid.density_kg_m3 * math.pi * (r_out ** 2 - r_in ** 2) * length
-        end = np.array([a, 0.0, d])
         u = end / length                                     # tube axis, body frame
         i_axial = mass / 2 * (r_out ** 2 + r_in ** 2)
         i_transverse = mass / 12 * (3 * (r_out ** 2 + r_in ** 2) + length ** 2)
@@ -758,12 +811,9 @@ def _link_geometry_m(table):
 
 
 def _dh_placement_m(table, i):
-    """pin.SE3 Tz(d_i) Tx(a_i) Rx(alpha_i) of row i (0-based), translation in metres:
-    DH frame i in the body frame of joint i (the q-independent part of A_i)."""
+    """``_dh_row_m(table, i)`` as a pin.SE3 (metres)."""
     import pinocchio as pin
-    ca, sa = math.cos(table.alpha[i]), math.sin(table.alpha[i])
-    rot = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
-    return pin.SE3(rot, np.array([table.a[i], 0.0, table.d[i]]) * MM_TO_M)
+    return pin.SE3(_dh_row_m(table, i))
 
 
 def pinocchio_model(table=LEG):
@@ -810,7 +860,9 @@ def pinocchio_geometry(table=LEG):
     One object per link (its name, a cylinder of the tube's outer diameter from o_{i-1} to
     o_i), per joint ("joint1".."jointn", JOINT_SOLID centred at o_{i-1} along z_{i-1}) and
     "foot" (FOOT_SOLID at o_n); colours (meshColor, rgba) from the solids.
-    Derived in notebooks/04-pinocchio-crosscheck.ipynb; drawn in the viewer lesson.
+    Derived in notebooks/04-pinocchio-crosscheck.ipynb (the solids, seen there as the URDF's visuals;
+    tests/test_pinocchio.py checks that the two agree). The viewer (notebook 06) does not use it: it
+    places the same solids with ``leg_solid_poses``.
 
     >>> [g.name for g in pinocchio_geometry().geometryObjects]
     ['joint1', 'coxa', 'joint2', 'femur', 'joint3', 'tibia', 'foot']
@@ -819,6 +871,7 @@ def pinocchio_geometry(table=LEG):
     import pinocchio as pin
     model, foot = pinocchio_model(table)
     geom = pin.GeometryModel()
+    housing_r, _, housing_len = _solid_m(JOINT_SOLID)
 
     def add(name, joint, frame, placement, shape, solid):
         obj = pin.GeometryObject(name, joint, frame, placement, shape)
@@ -827,13 +880,11 @@ def pinocchio_geometry(table=LEG):
 
     for i, (solid, length, end, *_) in enumerate(_link_geometry_m(table)):
         joint, frame = i + 1, model.getFrameId(solid.name)
-        add(f"joint{i + 1}", joint, frame, pin.SE3.Identity(),
-            coal.Cylinder(JOINT_SOLID.diameter_mm / 2 * MM_TO_M, JOINT_SOLID.length_mm * MM_TO_M), JOINT_SOLID)
+        add(f"joint{i + 1}", joint, frame, pin.SE3.Identity(), coal.Cylinder(housing_r, housing_len), JOINT_SOLID)
         tilt = math.atan2(end[0], end[2])                # Ry(tilt) turns the cylinder's z onto the tube axis
         add(solid.name, joint, frame, pin.SE3(pin.utils.rotate("y", tilt), end / 2),
-            coal.Cylinder(solid.diameter_mm / 2 * MM_TO_M, length), solid)
-    add("foot", table.n, foot, model.frames[foot].placement,
-        coal.Sphere(FOOT_SOLID.diameter_mm / 2 * MM_TO_M), FOOT_SOLID)
+            coal.Cylinder(_solid_m(solid)[0], length), solid)
+    add("foot", table.n, foot, model.frames[foot].placement, coal.Sphere(_solid_m(FOOT_SOLID)[0]), FOOT_SOLID)
     return geom
 
 
@@ -861,11 +912,11 @@ def to_urdf(table=LEG):
     def material(solid):
         return f'<material name="{solid.name}_colour"><color rgba="{num(*solid.rgba)}"/></material>'
 
-    def origin_of_row(i):
-        return f'<origin xyz="{num(table.a[i] * MM_TO_M, 0.0, table.d[i] * MM_TO_M)}" rpy="{num(table.alpha[i], 0, 0)}"/>'
+    def origin_of_row(i):   # Tz(d) Tx(a) Rx(alpha) as URDF xyz (m) and rpy (rad)
+        return f'<origin xyz="{num(*_dh_row_m(table, i)[:3, 3])}" rpy="{num(table.alpha[i], 0, 0)}"/>'
 
-    joint_cyl = (f'<cylinder radius="{num(JOINT_SOLID.diameter_mm / 2 * MM_TO_M)}" '
-                 f'length="{num(JOINT_SOLID.length_mm * MM_TO_M)}"/>')
+    housing_r, _, housing_len = _solid_m(JOINT_SOLID)
+    joint_cyl = f'<cylinder radius="{num(housing_r)}" length="{num(housing_len)}"/>'
     lines = ['<?xml version="1.0"?>', '<robot name="hexleg">',
              f'  <!-- from a DHTable: a={table.a} mm, alpha={table.alpha} rad, d={table.d} mm -->',
              '  <link name="hip"/>']
@@ -886,7 +937,7 @@ def to_urdf(table=LEG):
             f'iyy="{num(inertia[1, 1])}" iyz="{num(inertia[1, 2])}" izz="{num(inertia[2, 2])}"/>',
             '    </inertial>',
             f'    <visual name="{solid.name}">', f'      <origin xyz="{num(*(end / 2))}" rpy="{num(0, tilt, 0)}"/>',
-            f'      <geometry><cylinder radius="{num(solid.diameter_mm / 2 * MM_TO_M)}" length="{num(length)}"/></geometry>',
+            f'      <geometry><cylinder radius="{num(_solid_m(solid)[0])}" length="{num(length)}"/></geometry>',
             f'      {material(solid)}', '    </visual>',
             f'    <visual name="joint{i + 1}">', '      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>',
             f'      <geometry>{joint_cyl}</geometry>', f'      {material(JOINT_SOLID)}', '    </visual>',
@@ -896,7 +947,7 @@ def to_urdf(table=LEG):
         '  <joint name="foot_joint" type="fixed">', f'    <parent link="{parent}"/>', '    <child link="foot"/>',
         f'    {origin_of_row(table.n - 1)}', '  </joint>',
         '  <link name="foot">', '    <visual name="foot">', '      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>',
-        f'      <geometry><sphere radius="{num(FOOT_SOLID.diameter_mm / 2 * MM_TO_M)}"/></geometry>',
+        f'      <geometry><sphere radius="{num(_solid_m(FOOT_SOLID)[0])}"/></geometry>',
         f'      {material(FOOT_SOLID)}', '    </visual>', '  </link>', '</robot>', '']
     return "\n".join(lines)
 
@@ -944,7 +995,9 @@ def _check_leg3(table):
 
 
 def _manipulability_scale(table):
-    """mm^3: a2 a3 (a1 + a2 + a3), the size of |det J_v| for a well-bent leg."""
+    """mm^3: a2 a3 (a1 + a2 + a3), the size of |det J_v| for a well-bent leg.
+
+    (+1e-300 so that w / W0 in the damping rule stays finite for a table with a2 or a3 = 0.)"""
     a1, a2, a3 = table.a
     return a2 * a3 * (a1 + a2 + a3) + 1e-300
 
@@ -1089,34 +1142,31 @@ def _sample(fn, name, times, unit):
     return out
 
 
-def _reachable_one(p, table):
-    try:
-        ik(p, table)
-    except ValueError:
-        return False
-    return True
-
-
 def _check_reachable(p, times, what, table):
     """Raise a ValueError naming the first time at which the foot position p (N, 3) mm is out of reach."""
     try:
         _check_ik_table(table)
     except ValueError:
         return                  # no closed-form workspace: the singularity test remains
-    if _reachable_one(p, table):
+    out = _leg_plane(p, table)[3]
+    if not np.any(out):
         return
-    bad = next(k for k in range(len(p)) if not _reachable_one(p[k], table))
+    bad = int(np.argmax(out))
     lo, hi = reach_range(table)
     raise ValueError(f"resolved_rate: {what} leaves the workspace at t = {times[bad]:.6g} s: "
                      f"p = {np.round(p[bad], 6).tolist()} mm is not within {lo} to {hi} mm of joint 2")
+
+
+def _outside_limits(q):
+    """Bool, shape of q (..., 3) rad: True where a joint is outside JOINT_LIMITS (beyond _LIMIT_SLACK)."""
+    return (q < JOINT_LIMITS[:, 0] - _LIMIT_SLACK) | (q > JOINT_LIMITS[:, 1] + _LIMIT_SLACK)
 
 
 def _check_limits(q, times, what):
     """Raise a ValueError naming the first joint outside JOINT_LIMITS (q (N, 3) rad at times (N,) s)."""
     if not np.all(np.isfinite(q)):
         raise ValueError(f"{what}: joint angles became non-finite at t = {times[0]:.6g} s")
-    lo, hi = JOINT_LIMITS[:, 0] - _LIMIT_SLACK, JOINT_LIMITS[:, 1] + _LIMIT_SLACK
-    bad = (q < lo) | (q > hi)
+    bad = _outside_limits(q)
     if np.any(bad):
         k, j = (int(i) for i in np.argwhere(bad)[0])
         raise ValueError(f"{what}: joint {j + 1} leaves its limit at t = {times[k]:.6g} s: q{j + 1} = "
@@ -1228,13 +1278,15 @@ def resolved_rate(q0, foot_velocity, t, *, solver="jv", integrator="rk4", gain=0
     return np.array(out)
 
 
-def _positive(name, value, *, zero_ok=False):
+def _positive(where, name, value, *, zero_ok=False):
+    """float(value), or a ValueError "where: name must be ..." unless it is a finite number > 0 (>= 0 if zero_ok)."""
+    rule = ">= 0" if zero_ok else "> 0"
     try:
         value = float(value)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"step_path: {name} must be a number; got {value!r}") from exc
+        raise ValueError(f"{where}: {name} must be a number {rule}; got {value!r}") from exc
     if not math.isfinite(value) or value < 0 or (value == 0 and not zero_ok):
-        raise ValueError(f"step_path: {name} must be finite and {'>= 0' if zero_ok else '> 0'}; got {value}")
+        raise ValueError(f"{where}: {name} must be finite and {rule}; got {value!r}")
     return value
 
 
@@ -1274,13 +1326,16 @@ def step_path(t, *, center=STANCE_FOOT, step_length=60.0, step_height=30.0, peri
     center = np.asarray(center, dtype=float)
     if center.shape != (3,) or not np.all(np.isfinite(center)):
         raise ValueError(f"step_path: center must be a finite (3,) position in mm; got {center!r}")
-    step_length = _positive("step_length (mm)", step_length, zero_ok=True)
-    step_height = _positive("step_height (mm)", step_height, zero_ok=True)
-    period = _positive("period (s)", period)
-    duty = float(duty)
+    step_length = _positive("step_path", "step_length (mm)", step_length, zero_ok=True)
+    step_height = _positive("step_path", "step_height (mm)", step_height, zero_ok=True)
+    period = _positive("step_path", "period (s)", period)
+    try:
+        duty, heading, phase = float(duty), float(heading), float(phase)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"step_path: duty, heading (rad) and phase must be numbers; got {duty!r}, {heading!r}, "
+                         f"{phase!r}") from exc
     if not 0 < duty < 1:
         raise ValueError(f"step_path: duty (the stance fraction of the period) must be in (0, 1); got {duty}")
-    heading, phase = float(heading), float(phase)
     if not (math.isfinite(heading) and math.isfinite(phase)):
         raise ValueError(f"step_path: heading (rad) and phase must be finite; got {heading}, {phase}")
     L, H = step_length, step_height
@@ -1316,8 +1371,8 @@ def leg_step(*, periods=1, dt=1e-3, gain=1.0, solver="jv", integrator="rk4", **p
     >>> t.shape, q.shape, bool(np.abs(fk(q) - p).max() < 1e-9)
     ((1001,), (1001, 3), True)
     """
-    period = float(path.get("period", 1.0))
     step_path(0.0, **path)                       # validates the path keywords
+    period = float(path.get("period", 1.0))
     try:
         n = float(periods) * period / float(dt)
     except (TypeError, ValueError) as exc:
@@ -1336,16 +1391,8 @@ def leg_step(*, periods=1, dt=1e-3, gain=1.0, solver="jv", integrator="rk4", **p
     return t, q, p_all[:len(t)]
 
 
-
 # ----------------------------------------------------------------------- viewer
 # (Meshcat: the leg as solids, its animation, a self-contained HTML file; notebook 06)
-
-import pathlib
-import socket
-import subprocess
-import sys
-import threading
-import time
 
 # meshcat's own server listens on every interface; this one listens on loopback only, and
 # reports each viewer page served ("browser=page") and each page connected ("browser=connected").
@@ -1368,7 +1415,7 @@ z.main()
 
 
 def _to_m(x):
-    """mm -> m, the viewer's one conversion: points (..., 3) or the translations of poses (..., 4, 4)."""
+    """mm -> m, the viewer's one conversion: lengths, points (..., 3) or the translations of poses (..., 4, 4)."""
     x = np.array(x, dtype=float)
     if x.shape[-2:] == (4, 4):
         x[..., :3, 3] *= MM_TO_M
@@ -1394,11 +1441,15 @@ def _meshcat():
     return meshcat
 
 
+def _hex_colour(rgba):
+    """0xRRGGBB, the three.js colour of rgba (each in [0, 1]; alpha ignored)."""
+    r, g, b = (int(round(255 * c)) for c in rgba[:3])
+    return (r << 16) | (g << 8) | b
+
+
 def _material(rgba):
     mg = _meshcat().geometry
-    r, g, b = (int(round(255 * c)) for c in rgba[:3])
-    return mg.MeshPhongMaterial(color=(r << 16) | (g << 8) | b, opacity=float(rgba[3]),
-                                transparent=bool(rgba[3] < 1.0))
+    return mg.MeshPhongMaterial(color=_hex_colour(rgba), opacity=float(rgba[3]), transparent=bool(rgba[3] < 1.0))
 
 
 def _die_with_parent():
@@ -1458,8 +1509,14 @@ def start_viewer():
 
 
 def viewer_running(vis):
-    """True while the server of ``start_viewer`` is alive and its HTTP port on 127.0.0.1 accepts connections."""
-    proc = getattr(vis.window, "server_proc", None)
+    """True while the server of ``start_viewer`` is alive and its HTTP port on 127.0.0.1 accepts connections.
+
+    Derived in notebooks/06-meshcat-animation.ipynb (and see ``start_viewer``).
+
+    >>> viewer_running(None)   # not a viewer of start_viewer
+    False
+    """
+    proc = getattr(getattr(vis, "window", None), "server_proc", None)
     if proc is None or proc.poll() is not None:
         return False
     port = int(vis.window.web_url.split(":")[2].split("/")[0])
@@ -1477,8 +1534,14 @@ def stop_viewer(vis, timeout_s=10.0):
     seconds to connect and half a second to receive the scene, so "Run All" still shows
     the leg; with no page open it stops at once. Afterwards ``viewer_running(vis)`` is False;
     an open viewer page keeps its scene and animation but gets no more updates.
+    Derived in notebooks/06-meshcat-animation.ipynb (and see ``start_viewer``).
+
+    >>> stop_viewer(None)
+    Traceback (most recent call last):
+    ...
+    ValueError: stop_viewer: this Visualizer was not made by start_viewer (it has no server process)
     """
-    proc = getattr(vis.window, "server_proc", None)
+    proc = getattr(getattr(vis, "window", None), "server_proc", None)
     if proc is None:
         raise ValueError("stop_viewer: this Visualizer was not made by start_viewer (it has no server process)")
     browsers = vis.window.browsers
@@ -1573,8 +1636,8 @@ def add_leg(vis, name="leg", mount=None, q=None, table=LEG):
     node = vis[name]
     node.set_transform(_to_m(mount))
     for k, solid_name, solid, pose, length in leg_solid_poses(table):
-        radius = 0.5 * solid.diameter_mm * MM_TO_M
-        shape = mg.Sphere(radius) if solid.shape == "sphere" else mg.Cylinder(length * MM_TO_M, radius)
+        radius = float(_to_m(0.5 * solid.diameter_mm))
+        shape = mg.Sphere(radius) if solid.shape == "sphere" else mg.Cylinder(float(_to_m(length)), radius)
         node[f"frame{k}"][solid_name].set_object(shape, _material(solid.rgba))   # tubes: their outer surface
         node[f"frame{k}"][solid_name].set_transform(_to_m(pose))
     pose_leg(vis, q, name, table)
@@ -1583,6 +1646,8 @@ def add_leg(vis, name="leg", mount=None, q=None, table=LEG):
 
 def pose_leg(vis, q, name="leg", table=LEG):
     """Show the leg drawn by ``add_leg`` at one configuration q, (n,) rad: node frame{k} <- ``frames(q)[k]``.
+
+    Derived in notebooks/06-meshcat-animation.ipynb.
 
     >>> pose_leg(None, [0.0, 1.0])
     Traceback (most recent call last):
@@ -1601,6 +1666,7 @@ def add_ground(vis, z_mm=-100.0, size_mm=(600.0, 600.0), name="ground", rgba=(0.
     """A floor slab, 4 mm thick, whose top face is the plane z = z_mm (mm, world frame); return ``name``.
 
     Also hides meshcat's own grid (at z = 0, it would cut through the leg) and axes.
+    Derived in notebooks/06-meshcat-animation.ipynb.
 
     >>> add_ground(None, size_mm=(600, 0))
     Traceback (most recent call last):
@@ -1619,16 +1685,30 @@ def add_ground(vis, z_mm=-100.0, size_mm=(600.0, 600.0), name="ground", rgba=(0.
 
 
 def add_triad(vis, name="leg/hip_triad", length_mm=60.0):
-    """A frame triad at node ``name`` (in its parent's frame): x red, y green, z blue, ``length_mm`` long."""
+    """A frame triad at node ``name`` (in its parent's frame), ``length_mm`` mm long; return ``name``.
+
+    Axes x red, y green, z blue.
+
+    Derived in notebooks/06-meshcat-animation.ipynb.
+
+    >>> add_triad(None, length_mm=0.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: add_triad: length_mm must be a positive length in mm, got 0.0
+    """
     mg = _meshcat().geometry
-    if not (math.isfinite(length_mm) and length_mm > 0):
+    if not _is_positive_number(length_mm):
         raise ValueError(f"add_triad: length_mm must be a positive length in mm, got {length_mm!r}")
-    vis[name].set_object(mg.triad(length_mm * MM_TO_M))
+    vis[name].set_object(mg.triad(float(_to_m(length_mm))))
     return name
 
 
 def add_path(vis, points_mm, name="leg/foot_path", rgba=(0.85, 0.10, 0.10, 1.0)):
-    """A polyline through points (T, 3), mm, in the frame of the node's parent (the hip frame for "leg/...").
+    """A polyline through points (T, 3), mm, in the frame of the node's parent; return ``name``.
+
+    For a node "leg/..." that frame is the leg's hip frame 0.
+
+    Derived in notebooks/06-meshcat-animation.ipynb.
 
     >>> add_path(None, [[150, 0, -100]])
     Traceback (most recent call last):
@@ -1639,9 +1719,8 @@ def add_path(vis, points_mm, name="leg/foot_path", rgba=(0.85, 0.10, 0.10, 1.0))
     p = np.asarray(points_mm, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or len(p) < 2 or not np.all(np.isfinite(p)):
         raise ValueError(f"add_path: points_mm must be a finite (T, 3) array in mm with T >= 2, got shape {p.shape}")
-    r, g, b = (int(round(255 * c)) for c in rgba[:3])
     line = mg.Line(mg.PointsGeometry(_to_m(p).T.astype(np.float32)),
-                   mg.LineBasicMaterial(color=(r << 16) | (g << 8) | b, linewidth=2))
+                   mg.LineBasicMaterial(color=_hex_colour(rgba), linewidth=2))
     vis[name].set_object(line)
     return name
 
@@ -1654,6 +1733,7 @@ def frame_camera(vis, target_mm, eye_mm, zoom=1.0):
     This meshcat's orbit controls always look at, and turn about, the world origin, so the
     scene root ``/meshcat`` (every node drawn through ``vis``) is shifted by -target instead.
     The camera node is y-up (three.js): the offset eye - target = (x, y, z) is sent as (x, z, -y).
+    Derived in notebooks/06-meshcat-animation.ipynb.
 
     >>> frame_camera(None, [0, 0, 0], [0, 0, 0])
     Traceback (most recent call last):
@@ -1665,7 +1745,7 @@ def frame_camera(vis, target_mm, eye_mm, zoom=1.0):
         raise ValueError(f"frame_camera: target_mm and eye_mm must be finite points (3,) in mm, got {target_mm} and {eye_mm}")
     if np.array_equal(eye, target):
         raise ValueError(f"frame_camera: eye_mm and target_mm must differ, both are {eye.tolist()}")
-    if not (math.isfinite(zoom) and zoom > 0):
+    if not _is_positive_number(zoom):
         raise ValueError(f"frame_camera: zoom must be a positive number, got {zoom!r}")
     d = _to_m(eye - target)
     vis["/meshcat"].set_transform(_to_m(_translation(-target)))
@@ -1703,7 +1783,7 @@ def animate(vis, legs, fps, poses=None, play=True, repetitions=1000, table=LEG):
     (True, True, False, True)
     """
     Animation = _meshcat().animation.Animation
-    if not (math.isfinite(fps) and fps > 0):
+    if not _is_positive_number(fps):
         raise ValueError(f"animate: fps must be a positive number of samples per second, got {fps!r}")
     tracks = {}
     for name, q_path in legs.items():
@@ -1730,7 +1810,15 @@ def animate(vis, legs, fps, poses=None, play=True, repetitions=1000, table=LEG):
 
 
 def animate_leg(vis, q_path, fps, name="leg", **kw):
-    """The animation of one leg: ``animate(vis, {name: q_path}, fps, **kw)``, q_path (T, n) rad."""
+    """The animation of one leg: ``animate(vis, {name: q_path}, fps, **kw)``, q_path (T, n) rad.
+
+    Derived in notebooks/06-meshcat-animation.ipynb (and see ``animate``).
+
+    >>> animate_leg(None, np.zeros(3), fps=10)
+    Traceback (most recent call last):
+    ...
+    ValueError: animate: legs['leg'] must have shape (T, 3), rad, got shape (3,)
+    """
     return animate(vis, {name: q_path}, fps, **kw)
 
 
@@ -1739,7 +1827,7 @@ def export_html(vis, path):
 
     The viewer's JavaScript is inlined and the scene is held in data: URLs, so the file plays
     from a file:// URL with no server and makes no network request. Creates parent directories.
-    Derived in notebooks/06-meshcat-animation.ipynb.
+    Derived in notebooks/06-meshcat-animation.ipynb; example in ``animate``.
     """
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -1778,8 +1866,9 @@ corners and side centres, each leg pointing straight out.
 def hexapod_mounts(hips=HEXAPOD_HIPS):
     """Each leg's frame 0 in the body frame: shape (6, 4, 4), translations in mm.
 
-    mounts[i] = Tx(x_i) Ty(y_i) Rz(heading_i) for the rows (x mm, y mm, heading rad)
-    of ``hips``, so a foot at p (frame 0 of leg i+1) is at mounts[i] @ [p, 1] in the body frame.
+    mounts[i] = Tx(x_i) Ty(y_i) Rz(heading_i) = ``body_pose((x_i, y_i, 0), (0, 0, heading_i))`` for
+    the rows (x mm, y mm, heading rad) of ``hips``, so a foot at p (frame 0 of leg i+1) is at
+    mounts[i] @ [p, 1] in the body frame.
     Derived in notebooks/07-hexapod-tripod-gait.ipynb.
 
     >>> hexapod_mounts()[1].round(6) + 0.0   # leg 2, middle-left: x0 points along y_b
@@ -1791,12 +1880,9 @@ def hexapod_mounts(hips=HEXAPOD_HIPS):
     hips = np.asarray(hips, dtype=float)
     if hips.ndim != 2 or hips.shape[1] != 3 or not np.all(np.isfinite(hips)):
         raise ValueError(f"hexapod_mounts: hips must be finite rows (x mm, y mm, heading rad), got shape {hips.shape}")
-    c, s = np.cos(hips[:, 2]), np.sin(hips[:, 2])
-    out = np.zeros((len(hips), 4, 4))
-    out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, -s, s, c
-    out[:, 2, 2] = out[:, 3, 3] = 1.0
-    out[:, :2, 3] = hips[:, :2]
-    return out
+    zero = np.zeros(len(hips))
+    mounts = body_pose(np.stack([hips[:, 0], hips[:, 1], zero], axis=-1), np.stack([zero, zero, hips[:, 2]], axis=-1))
+    return mounts + 0.0   # -sin(pitch = 0) gives -0.0 entries; + 0.0 makes them 0.0
 
 
 def body_pose(xyz, rpy):
@@ -1810,10 +1896,16 @@ def body_pose(xyz, rpy):
            [  1.,   0.,   0.,   0.],
            [  0.,   0.,   1., 100.],
            [  0.,   0.,   0.,   1.]])
+    >>> body_pose([0, 0, 100], [0, float("nan"), 0])
+    Traceback (most recent call last):
+    ...
+    ValueError: body_pose: xyz (mm) and rpy (rad) must be finite; found NaN or inf
     """
     xyz, rpy = np.asarray(xyz, dtype=float), np.asarray(rpy, dtype=float)
     if xyz.shape[-1:] != (3,) or rpy.shape[-1:] != (3,):
         raise ValueError(f"body_pose: xyz and rpy must have shape (..., 3), got {xyz.shape} and {rpy.shape}")
+    if not (np.all(np.isfinite(xyz)) and np.all(np.isfinite(rpy))):
+        raise ValueError("body_pose: xyz (mm) and rpy (rad) must be finite; found NaN or inf")
     cr, cp, cy = (np.cos(rpy[..., i]) for i in range(3))
     sr, sp_, sy = (np.sin(rpy[..., i]) for i in range(3))
     shape = np.broadcast_shapes(xyz.shape[:-1], rpy.shape[:-1])
@@ -1837,6 +1929,11 @@ class TripodGait:
     the ground carrying the body.  mounts : (6, 4, 4) each leg's frame 0 in the body frame.
     period : s, one gait cycle (both tripods swing once).  step_length, step_height,
     body_height (mm), speed (mm/s): the parameters it was made with.
+    Derived in notebooks/07-hexapod-tripod-gait.ipynb.
+
+    >>> g = tripod_gait(cycles=1)
+    >>> g.stance.shape, g.feet.flags.writeable
+    ((101, 6), False)
     """
 
     t: np.ndarray
@@ -1863,10 +1960,11 @@ def hexapod_feet(body_xyz, body_rpy, q, mounts=None, table=LEG):
     >>> hexapod_feet([0, 0, 100], [0, 0, 0], np.zeros((6, 3)))[1].round(6) + 0.0  # leg 2 stretched along y
     array([  0., 310., 100.])
     """
-    mounts = hexapod_mounts() if mounts is None else np.asarray(mounts, dtype=float)
+    mounts = hexapod_mounts() if mounts is None else _check_pose(mounts, "hexapod_feet: mounts")
     q = np.asarray(q, dtype=float)
-    if q.shape[-2:] != (len(mounts), table.n):
-        raise ValueError(f"hexapod_feet: q must have shape (..., {len(mounts)}, {table.n}) rad, got {q.shape}")
+    if mounts.ndim != 3 or q.shape[-2:] != (len(mounts), table.n):
+        raise ValueError(f"hexapod_feet: need mounts (m, 4, 4) and q (..., m, {table.n}) rad, "
+                         f"got {mounts.shape} and {q.shape}")
     W = body_pose(body_xyz, body_rpy)[..., None, :, :] @ mounts      # (..., 6, 4, 4): frame 0 of each leg in world
     p0 = fk(q, table)
     return np.einsum("...ij,...j->...i", W[..., :3, :3], p0) + W[..., :3, 3]
@@ -1879,16 +1977,6 @@ def _swing_profile(s):
     zero velocity at lift-off and touch-down, so the foot's world velocity is continuous
     (it is zero while the foot stands)."""
     return s - np.sin(2 * np.pi * s) / (2 * np.pi), (1 - np.cos(2 * np.pi * s)) / 2
-
-
-def _check_positive(name, value):
-    try:
-        value = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"tripod_gait: {name} must be a number > 0, got {value!r}") from exc
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"tripod_gait: {name} must be finite and > 0, got {value!r}")
-    return value
 
 
 def tripod_gait(step_length=80.0, step_height=30.0, body_height=100.0, speed=80.0, cycles=2,
@@ -1922,19 +2010,18 @@ def tripod_gait(step_length=80.0, step_height=30.0, body_height=100.0, speed=80.
     ...
     ValueError: tripod_gait: leg 3 (rear-left) leaves its workspace at t = 0.000 s: ...
     """
-    step_length = _check_positive("step_length (mm)", step_length)
-    step_height = _check_positive("step_height (mm)", step_height)
-    body_height = _check_positive("body_height (mm)", body_height)
-    speed = _check_positive("speed (mm/s)", speed)
-    rate_hz = _check_positive("rate_hz (1/s)", rate_hz)
-    foot_reach = _check_positive("foot_reach (mm)", foot_reach)
+    step_length = _positive("tripod_gait", "step_length (mm)", step_length)
+    step_height = _positive("tripod_gait", "step_height (mm)", step_height)
+    body_height = _positive("tripod_gait", "body_height (mm)", body_height)
+    speed = _positive("tripod_gait", "speed (mm/s)", speed)
+    rate_hz = _positive("tripod_gait", "rate_hz (1/s)", rate_hz)
+    foot_reach = _positive("tripod_gait", "foot_reach (mm)", foot_reach)
     if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
         raise ValueError(f"tripod_gait: cycles must be an integer >= 1, got {cycles!r}")
     period = step_length / speed
     if period * rate_hz < 4:
         raise ValueError(f"tripod_gait: rate_hz = {rate_hz} gives {period * rate_hz:.3g} samples per "
                          f"{period:.3g} s cycle; need >= 4 (raise rate_hz to >= {4 / period:.3g})")
-    limits = np.asarray(JOINT_LIMITS, dtype=float)
     mounts = hexapod_mounts()
     n_samples = int(math.floor(cycles * period * rate_hz + 1e-9)) + 1
     t = np.arange(n_samples) / rate_hz
@@ -1958,8 +2045,7 @@ def tripod_gait(step_length=80.0, step_height=30.0, body_height=100.0, speed=80.
     dx = np.where(stance, stroke / 2 - stroke * u, -stroke / 2 - stroke * u + step_length * fwd)
     dz = np.where(stance, 0.0, step_height * up)
 
-    heading = np.array([h[2] for h in HEXAPOD_HIPS])
-    neutral = mounts[:, :2, 3] + foot_reach * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+    neutral = (mounts @ np.array([foot_reach, 0.0, 0.0, 1.0]))[:, :2]   # foot_reach mm along each x0: body x, y mm
     feet_target = np.empty((n_samples, 6, 3))
     feet_target[..., 0] = body_xyz[:, None, 0] + neutral[:, 0] + dx
     feet_target[..., 1] = neutral[:, 1]
@@ -1968,23 +2054,22 @@ def tripod_gait(step_length=80.0, step_height=30.0, body_height=100.0, speed=80.
     Winv_R = np.swapaxes(W[..., :3, :3], -1, -2)
     p0 = np.einsum("...ij,...j->...i", Winv_R, feet_target - W[..., :3, 3])
 
-    lo, hi = reach_range(table)
-    dist = np.hypot(np.hypot(p0[..., 0], p0[..., 1]) - table.a[0], table.d[0] - p0[..., 2])
-    out = (dist > hi * (1 - 1e-9)) | (dist < lo)
+    _, _, dist, out = _leg_plane(p0, table)
     if np.any(out):
+        lo, hi = reach_range(table)
         k, leg = (int(i) for i in np.argwhere(out)[0])
         raise ValueError(
             f"tripod_gait: leg {leg + 1} ({HEXAPOD_LEG_NAMES[leg]}) leaves its workspace at t = {t[k]:.3f} s: "
             f"its foot target is {dist[k, leg]:.1f} mm from joint 2, the leg reaches {lo:g} to {hi:g} mm; "
             f"use a shorter step_length, a lower step_height or body_height, or a smaller foot_reach")
     q = ik(p0, table)
-    bad = (q < limits[:, 0]) | (q > limits[:, 1])
+    bad = _outside_limits(q)
     if np.any(bad):
         k, leg, j = (int(i) for i in np.argwhere(bad)[0])
         raise ValueError(
             f"tripod_gait: leg {leg + 1} ({HEXAPOD_LEG_NAMES[leg]}) breaks the limit of joint {j + 1} at "
             f"t = {t[k]:.3f} s: q{j + 1} = {q[k, leg, j]:.4f} rad, JOINT_LIMITS allow "
-            f"[{limits[j, 0]:.4f}, {limits[j, 1]:.4f}] rad")
+            f"[{JOINT_LIMITS[j, 0]:.4f}, {JOINT_LIMITS[j, 1]:.4f}] rad")
     feet = hexapod_feet(body_xyz, body_rpy, q, mounts, table)
     for arr in (t, body_xyz, body_rpy, q, feet, stance, mounts):
         arr.setflags(write=False)   # a computed gait is a record: read-only arrays
@@ -2010,6 +2095,8 @@ def support_margin(feet, stance, point):
     if feet.ndim != 3 or stance.shape != feet.shape[:2] or point.shape[:1] != feet.shape[:1] or point.ndim != 2:
         raise ValueError(f"support_margin: need feet (T, m, 3), stance (T, m), point (T, 2|3); "
                          f"got {feet.shape}, {stance.shape}, {point.shape}")
+    if not (np.all(np.isfinite(feet)) and np.all(np.isfinite(point))):
+        raise ValueError("support_margin: feet and point must be finite (mm); found NaN or inf")
     out = np.full(len(feet), -np.inf)
     for k in range(len(feet)):
         hull = _convex_hull_ccw(feet[k, stance[k], :2])
@@ -2080,15 +2167,17 @@ def fit_body_pose(q, footholds, stance, mounts=None, table=LEG):
     >>> bool(np.allclose(xyz, g.body_xyz, atol=1e-9) and np.allclose(rpy, 0, atol=1e-12))
     True
     """
-    mounts = hexapod_mounts() if mounts is None else np.asarray(mounts, dtype=float)
+    mounts = hexapod_mounts() if mounts is None else _check_pose(mounts, "fit_body_pose: mounts")
     q, Q, w = np.asarray(q, float), np.asarray(footholds, float), np.asarray(stance, float)
     if q.shape[-2:] != (len(mounts), table.n) or Q.shape != q.shape[:-1] + (3,) or w.shape != q.shape[:-1]:
         raise ValueError(f"fit_body_pose: need q (T, {len(mounts)}, {table.n}), footholds (T, {len(mounts)}, 3) "
                          f"and stance (T, {len(mounts)}); got {q.shape}, {Q.shape}, {w.shape}")
+    if not np.all(np.isfinite(Q)):
+        raise ValueError("fit_body_pose: footholds must be finite (mm); found NaN or inf")
     if np.any(w.sum(axis=-1) < 3):
         k = int(np.argmax(w.sum(axis=-1) < 3))
         raise ValueError(f"fit_body_pose: sample {k} has {int(w[k].sum())} stance feet; the fit needs at least 3")
-    P = np.einsum("lij,...lj->...li", mounts[:, :3, :3], fk(q, table)) + mounts[:, :3, 3]
+    P = hexapod_feet(np.zeros(3), np.zeros(3), q, mounts, table)     # stance feet in the body frame, mm
     n = w.sum(axis=-1)[..., None]
     Pc = (w[..., None] * P).sum(axis=-2) / n
     Qc = (w[..., None] * Q).sum(axis=-2) / n
@@ -2108,6 +2197,11 @@ def fit_body_pose(q, footholds, stance, mounts=None, table=LEG):
 _TRIPOD_RGBA = ((0.00, 0.45, 0.74, 1.0), (0.85, 0.33, 0.10, 1.0))   # trails: tripod 1-3-5 blue, 2-4-6 orange
 
 
+def _check_gait(gait, where):
+    if not isinstance(gait, TripodGait):
+        raise ValueError(f"{where}: gait must be a TripodGait (from tripod_gait), got {type(gait).__name__}")
+
+
 def add_hexapod(vis, gait, name="hexapod", trails=True, ground_mm=(1200.0, 800.0)):
     """Draw the hexapod of a ``TripodGait`` in Meshcat at its first sample; return the body's node path.
 
@@ -2123,8 +2217,7 @@ def add_hexapod(vis, gait, name="hexapod", trails=True, ground_mm=(1200.0, 800.0
     ...
     ValueError: add_hexapod: gait must be a TripodGait (from tripod_gait), got NoneType
     """
-    if not isinstance(gait, TripodGait):
-        raise ValueError(f"add_hexapod: gait must be a TripodGait (from tripod_gait), got {type(gait).__name__}")
+    _check_gait(gait, "add_hexapod")
     mg = _meshcat().geometry
     if ground_mm is not None:
         add_ground(vis, z_mm=0.0, size_mm=ground_mm, name=f"{name}/ground")
@@ -2152,8 +2245,7 @@ def animate_hexapod(vis, gait, name="hexapod", **kw):
     ...
     ValueError: animate_hexapod: gait must be a TripodGait (from tripod_gait), got ndarray
     """
-    if not isinstance(gait, TripodGait):
-        raise ValueError(f"animate_hexapod: gait must be a TripodGait (from tripod_gait), got {type(gait).__name__}")
+    _check_gait(gait, "animate_hexapod")
     fps = 1.0 / float(gait.t[1] - gait.t[0])
     legs = {f"{name}/body/leg{i}": gait.q[:, i - 1] for i in range(1, len(gait.mounts) + 1)}
     return animate(vis, legs, fps, poses={f"{name}/body": body_pose(gait.body_xyz, gait.body_rpy)}, **kw)
