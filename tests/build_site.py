@@ -33,6 +33,9 @@ ANIMATIONS = {   # notebook -> the animation it exports to build/
 }
 LIVE_VIEWER = re.compile(r'<iframe src="http://127\.0\.0\.1:\d+/static/"')
 MATHJAX_URL = "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"   # relative to the site
+# that MathJax copy carries the STIX-Web fonts only (not MathJax's default TeX fonts): say so before it loads
+MATHJAX_FONTS = ('<script type="text/x-mathjax-config">MathJax.Hub.Config({"HTML-CSS": '
+                 '{availableFonts: [], preferredFont: null, webFont: "STIX-Web", imageFont: null}});</script>\n')
 REQUIRE_JS = re.compile(r'<script src="https://[^"]*require\.min\.js"></script>\n?')
 
 
@@ -87,6 +90,7 @@ def page_html(path, animation):
     from nbconvert import HTMLExporter
     body, _ = HTMLExporter(template_name="lab", mathjax_url=MATHJAX_URL).from_filename(str(path))
     body = REQUIRE_JS.sub("", body)
+    body = body.replace("<!-- Load mathjax -->", "<!-- Load mathjax -->\n" + MATHJAX_FONTS, 1)
     body = re.sub(r'href="(\d\d-[\w-]+)\.ipynb', r'href="\1.html', body)
     body = body.replace('href="../build/', 'href="')
     if animation is not None:

@@ -218,6 +218,9 @@ def test_site_index_lists_the_course_in_order_and_plays_the_animation(browser, t
                            " && document.querySelectorAll('.MathJax_Display, .MathJax').length > 20",
                            timeout=60_000)
     page.close()
+    fonts = [u for u in seen.urls if "/mathjax/" in u and "/fonts/" in u]
+    assert fonts and all("/STIX-Web/" in u for u in fonts), fonts   # the fonts the copy ships, none missing
     assert blocked == [], blocked
     assert seen.errors == []
-    assert all(u.startswith(("file://", "data:", "blob:")) for u in seen.urls if u not in blocked)
+    # about:blank (an empty frame MathJax opens once its web fonts are set) never leaves the page
+    assert all(u.startswith(("file://", "data:", "blob:")) or u == "about:blank" for u in seen.urls if u not in blocked)
