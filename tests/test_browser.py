@@ -222,5 +222,5 @@ def test_site_index_lists_the_course_in_order_and_plays_the_animation(browser, t
     assert fonts and all("/STIX-Web/" in u for u in fonts), fonts   # the fonts the copy ships, none missing
     assert blocked == [], blocked
     assert seen.errors == []
-    # about:blank (an empty frame MathJax opens once its web fonts are set) never leaves the page
+    # about:blank (seen since MathJax uses its web fonts) is an empty document: nothing leaves the machine
     assert all(u.startswith(("file://", "data:", "blob:")) or u == "about:blank" for u in seen.urls if u not in blocked)
