@@ -78,6 +78,19 @@ def open_scene(browser, html):
     return page, seen
 
 
+def play_scene(browser, html, *, drawn, moved, name):
+    """Open an exported scene, wait until it is drawn (leg_coloured > drawn) and then moves on
+    (changed_fraction > moved); returns (first, later, Requests), screenshots saved as SHOTS/name(-later).png.
+
+    The caller asserts on what comes back: the waits end at a deadline, not on success.
+    """
+    page, seen = open_scene(browser, html)
+    first = screenshot_until(page, lambda img: leg_coloured(img) > drawn, path=SHOTS / f"{name}.png")
+    later = screenshot_until(page, lambda img: changed_fraction(first, img) > moved, path=SHOTS / f"{name}-later.png")
+    page.close()
+    return first, later, seen
+
+
 def screenshot_until(target, done, *, path=None, interval_ms=240, timeout_s=DRAW_TIMEOUT_S):
     """Screenshots of `target` (a page or a locator) every interval_ms until done(pixels) is true or timeout_s passes.
 

@@ -21,7 +21,7 @@ import nbformat
 import pytest
 
 import hexleg_utils as hu
-from browser_support import (REPO, SHOTS, Requests, changed_fraction, export_scene, leg_coloured, open_scene,
+from browser_support import (REPO, SHOTS, Requests, changed_fraction, export_scene, leg_coloured, play_scene,
                              screenshot_until)
 
 # The orange coxa and green tibia of one leg at the course's camera: about 2700 pixels at 640 x 400,
@@ -45,14 +45,11 @@ def build_leg_step_html(path):
 
 
 def test_leg_step_html_draws_the_leg_and_plays_with_no_network(browser, empty_scene, tmp_path):
-    page, seen = open_scene(browser, build_leg_step_html(tmp_path / "leg-step.html"))
-    first = screenshot_until(page, lambda img: leg_coloured(img) > LEG_DRAWN, path=SHOTS / "leg-step.png")
     # The step loops with a period of exactly 1 s, so two pictures a whole number of seconds apart show
     # the same pose; screenshots every 240 ms (plus the time each takes) soon catch another phase
     # (swing vs stance). Up to a few % of the pixels then differ; on a still page none do.
-    later = screenshot_until(page, lambda img: changed_fraction(first, img) > 0.01,
-                             path=SHOTS / "leg-step-later.png")
-    page.close()
+    first, later, seen = play_scene(browser, build_leg_step_html(tmp_path / "leg-step.html"),
+                                    drawn=LEG_DRAWN, moved=0.01, name="leg-step")
 
     assert seen.errors == []
     assert seen.outside("file://", "data:", "blob:") == [], "the exported file must make no network request"

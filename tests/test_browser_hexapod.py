@@ -8,7 +8,7 @@ Screenshots land in build/screenshots/.
 """
 
 import hexleg_utils as hu
-from browser_support import SHOTS, changed_fraction, export_scene, leg_coloured, open_scene, screenshot_until
+from browser_support import changed_fraction, export_scene, leg_coloured, play_scene
 
 # the legs' orange coxae and green tibiae: the six small legs of this wide view give about 1300 such
 # pixels at 640 x 400; an empty scene has under 100 (meshcat's thin red and green axes)
@@ -28,12 +28,9 @@ def build_hexapod_html(path):
 
 
 def test_hexapod_html_draws_six_legs_and_walks_with_no_network(browser, empty_scene, tmp_path):
-    page, seen = open_scene(browser, build_hexapod_html(tmp_path / "hexapod-tripod.html"))
-    first = screenshot_until(page, lambda img: leg_coloured(img) > LEGS_DRAWN, path=SHOTS / "hexapod-tripod-0s.png")
     # the gait plays: the swing tripod and the body move on (a still page changes 0 pixels)
-    later = screenshot_until(page, lambda img: changed_fraction(first, img) > 0.002,
-                             path=SHOTS / "hexapod-tripod-later.png")
-    page.close()
+    first, later, seen = play_scene(browser, build_hexapod_html(tmp_path / "hexapod-tripod.html"),
+                                    drawn=LEGS_DRAWN, moved=0.002, name="hexapod-tripod")
 
     assert seen.errors == []
     assert seen.outside("file://", "data:", "blob:") == [], "the exported file must make no network request"
