@@ -30,14 +30,15 @@ ALLOW_ROOT = $(if $(filter 0,$(shell id -u)),--allow-root)
 lab: venv
 	$(BIN)/jupyter lab --notebook-dir=notebooks --ServerApp.ip=127.0.0.1 $(ALLOW_ROOT)
 
+# notebooks before tests: nbval runs 06 and 07, which write build/*.html, before the browser tests open those files.
 test: venv
-	$(BIN)/python -m pytest -p no:cacheprovider \
-	  --doctest-modules hexleg_utils.py tests \
-	  --nbval notebooks --nbval-current-env --nbval-cell-timeout=300 \
-	  --nbval-sanitize-with tests/sanitize.cfg $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -p no:cacheprovider -rs \
+	  --doctest-modules --nbval --nbval-current-env --nbval-cell-timeout=300 \
+	  --nbval-sanitize-with tests/sanitize.cfg \
+	  hexleg_utils.py notebooks tests $(PYTEST_ARGS)
 
 bench: venv
-	$(BIN)/python tests/bench.py
+	$(BIN)/python tests/tools/bench.py
 
 # Re-run notebooks top to bottom in a fresh kernel and store their outputs
 # (what nbval compares against). `make notebooks NB=notebooks/03-jacobian.ipynb` for one.
@@ -48,9 +49,9 @@ notebooks: venv
 	done
 
 # The course as a static website in build/site/: every notebook as HTML with its committed
-# outputs, an index in course order, the 3D animations (made by running 06/07 when missing).
+# outputs, an index in course order, the 3D animations (made by running 06/07 when missing or stale).
 site: venv
-	$(BIN)/python tests/build_site.py
+	$(BIN)/python tests/tools/build_site.py
 
 clean:
 	rm -rf build

@@ -57,13 +57,11 @@ def leg_coloured(img):
     return int(np.sum(saturated & (orange | green)))
 
 
-def export_scene(path, draw=None):
-    """Start a meshcat-server, let draw(vis) build the scene, export it to the file `path`, stop the server; returns path."""
+def export_empty_scene(path):
+    """An empty Meshcat scene (its default grid, axes and sky only) exported to the file `path`; returns path."""
     import hexleg_utils as hu
     vis = hu.start_viewer()
     try:
-        if draw is not None:
-            draw(vis)
         return hu.export_html(vis, path)
     finally:
         hu.stop_viewer(vis)

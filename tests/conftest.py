@@ -3,13 +3,21 @@
 ``require_tool`` is the one rule for tests that need an outside program:
 a person without it gets a skip that says how to install it; CI (CI=true)
 gets a failure, so a missing tool can never pass unnoticed.
+
+tests/tools/ holds what `make bench` and `make site` run: not tests, so pytest does not collect it
+(nor import it under --doctest-modules); the tests may import from it (build_site, notebook_exports).
 """
 
 import os
 import shutil
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
+
+collect_ignore = ["tools"]
+sys.path.insert(0, str(Path(__file__).resolve().parent / "tools"))
 
 
 def require_tool(name, install):
@@ -47,9 +55,9 @@ def browser():
 @pytest.fixture(scope="session")
 def empty_scene(browser, tmp_path_factory):
     """Pixels of an empty exported Meshcat scene: the baseline a drawn leg or hexapod must differ from."""
-    from browser_support import SHOTS, changed_fraction, export_scene, open_scene, screenshot_until
+    from browser_support import SHOTS, changed_fraction, export_empty_scene, open_scene, screenshot_until
 
-    page, _ = open_scene(browser, export_scene(tmp_path_factory.mktemp("empty") / "empty.html"))
+    page, _ = open_scene(browser, export_empty_scene(tmp_path_factory.mktemp("empty") / "empty.html"))
     previous = []
 
     def drawn_and_still(img):

@@ -1,7 +1,9 @@
-"""Real-browser tests: the exported animation, JupyterLab running notebook 06, and the course site.
+"""Real-browser tests: the animations notebooks 06 and 07 export, JupyterLab running notebook 06, the site.
 
 Chromium is driven by Playwright (fixtures `browser` and `empty_scene` in conftest.py, helpers in
-browser_support.py). Screenshots land in build/screenshots/ for people to look at.
+browser_support.py). The animations are the files the notebooks write, build/leg-step.html and
+build/hexapod-tripod.html (tools/notebook_exports.py runs a notebook first when its file is stale).
+Screenshots land in build/screenshots/ for people to look at.
 Without chromium a person gets a skip that says how to install it; under CI=true it fails.
 """
 
@@ -20,46 +22,34 @@ from pathlib import Path
 import nbformat
 import pytest
 
-import hexleg_utils as hu
-from browser_support import (REPO, SHOTS, Requests, changed_fraction, export_scene, leg_coloured, play_scene,
-                             screenshot_until)
+from browser_support import REPO, SHOTS, Requests, changed_fraction, leg_coloured, play_scene, screenshot_until
+from notebook_exports import exported_scene
 
-# The orange coxa and green tibia of one leg at the course's camera: about 2700 pixels at 640 x 400,
-# against under 100 in the empty scene (where only meshcat's thin red and green axes have such colours).
+# Leg-coloured pixels (the orange coxae and green tibiae) at 640 x 400: one leg at notebook 06's camera
+# gives about 2700, the six small legs of notebook 07's wide view about 1300, the empty scene under 100
+# (only meshcat's thin red and green axes have such colours). Moved: the share of pixels that change
+# while the animation plays; on a still page none do. The step loops with a period of exactly 1 s, so
+# screenshots every 240 ms (plus the time each takes) soon catch another phase (swing vs stance).
 LEG_DRAWN = 1500
+SCENES = {   # exported file (its notebook writes it): leg pixels it must show, share that must change
+    "leg-step.html": (LEG_DRAWN, 0.01),
+    "hexapod-tripod.html": (500, 0.002),
+}
 
 
-def build_leg_step_html(path):
-    """The scene of notebook 06, built through the helper, exported to `path`."""
-    t, q, p = hu.leg_step()
-
-    def draw(vis):
-        hu.add_ground(vis, z_mm=hu.STANCE_FOOT[2], size_mm=(500, 500))
-        hu.add_leg(vis, "leg", q=q[0])
-        hu.add_triad(vis, "leg/hip_triad", length_mm=100)
-        hu.add_path(vis, p, "leg/foot_path")
-        hu.frame_camera(vis, target_mm=[95, 0, -40], eye_mm=[365, -270, 70], zoom=1.8)
-        hu.animate_leg(vis, q[::20], fps=50)
-
-    return export_scene(path, draw)
-
-
-def test_leg_step_html_draws_the_leg_and_plays_with_no_network(browser, empty_scene, tmp_path):
-    # The step loops with a period of exactly 1 s, so two pictures a whole number of seconds apart show
-    # the same pose; screenshots every 240 ms (plus the time each takes) soon catch another phase
-    # (swing vs stance). Up to a few % of the pixels then differ; on a still page none do.
-    first, later, seen = play_scene(browser, build_leg_step_html(tmp_path / "leg-step.html"),
-                                    drawn=LEG_DRAWN, moved=0.01, name="leg-step")
+@pytest.mark.parametrize("name", SCENES)
+def test_exported_scene_draws_the_legs_and_plays_with_no_network(browser, empty_scene, name):
+    drawn, moved = SCENES[name]
+    first, later, seen = play_scene(browser, exported_scene(name), drawn=drawn, moved=moved, name=name[:-5])
 
     assert seen.errors == []
     assert seen.outside("file://", "data:", "blob:") == [], "the exported file must make no network request"
-    # the leg is drawn: the picture differs clearly from an empty scene (the leg and the ground cover
-    # about half of it), and the orange coxa and green tibia are there
+    # drawn: the picture differs clearly from an empty scene (ground, body and legs cover over a tenth
+    # of it), and the orange coxae and green tibiae are there
     assert changed_fraction(first, empty_scene) > 0.10
     assert leg_coloured(empty_scene) < 200
-    assert leg_coloured(first) > LEG_DRAWN
-    # the animation advances: the leg moves
-    assert changed_fraction(first, later) > 0.01
+    assert leg_coloured(first) > drawn
+    assert changed_fraction(first, later) > moved      # the animation advances
 
 
 # ---------------------------------------------------------------- JupyterLab
@@ -165,7 +155,7 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
     shot = screenshot_until(viewer, lambda img: leg_coloured(img) > LEG_DRAWN, path=SHOTS / "jupyterlab-viewer.png")
     page.close()
 
-    assert leg_coloured(shot) > LEG_DRAWN                     # the orange coxa and green tibia are drawn
+    assert leg_coloured(shot) > LEG_DRAWN                    # the orange coxa and green tibia are drawn
     h, w = min(shot.shape[0], empty_scene.shape[0]), min(shot.shape[1], empty_scene.shape[1])
     assert changed_fraction(shot[:h, :w], empty_scene[:h, :w]) > 0.10
     assert seen.outside(base, "http://127.0.0.1:", "ws://127.0.0.1:", "data:", "blob:") == []
@@ -177,7 +167,8 @@ def test_jupyterlab_runs_notebook_06_and_its_viewer_shows_the_leg(browser, jupyt
 def test_site_index_lists_the_course_in_order_and_plays_the_animation(browser, tmp_path):
     import build_site
     build = tmp_path / "build"
-    build_leg_step_html(build / "leg-step.html")
+    build.mkdir()
+    shutil.copy2(exported_scene("leg-step.html"), build)
     index = build_site.build_site(tmp_path / "site", build, execute=False)
     site = index.parent
     notebooks = build_site.course_notebooks()

@@ -221,7 +221,7 @@ def test_knee_up_puts_the_knee_above_the_hip_foot_line():
 
 
 @pytest.mark.parametrize("p, words", [
-    ([400.0, 0.0, 0.0], "out of reach.*reaches 0.0 to 200.0 mm"),
+    ([400.0, 0.0, 0.0], "out of reach.*reaches 0 to 200 mm"),
     ([np.nan, 0.0, 0.0], "not finite"),
     ([100.0, 0.0], r"shape \(\.\.\., 3\)"),
 ])
@@ -232,7 +232,7 @@ def test_ik_rejects_bad_targets_naming_the_target_and_the_range(p, words):
 
 def test_ik_names_the_first_unreachable_target_in_a_batch():
     p = np.array([[150.0, 0, -100], [150.0, 0, -100], [900.0, 0, 0]])
-    with pytest.raises(ValueError, match=r"p\[\(2,\)\] = \[900.0, 0.0, 0.0\]"):
+    with pytest.raises(ValueError, match=r"p\[\(2,\)\] is out of reach: p = \[900.0, 0.0, 0.0\]"):
         hu.ik(p)
 
 

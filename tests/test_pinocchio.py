@@ -145,40 +145,13 @@ def test_urdf_is_well_formed_xml_with_a_chain_ending_in_foot():
                                    next(s for s in hu.LINK_SOLIDS if s.name == link.get("name")).rgba)
 
 
-def test_urdf_visuals_match_pinocchio_geometry(tables):
-    for table in tables[:3]:
-        ours = hu.pinocchio_geometry(table)
-        text = hu.to_urdf(table)   # the URDF geometry parser needs the URDF's own link frames
-        parsed = pin.buildGeomFromUrdfString(pin.buildModelFromXML(text), text, pin.GeometryType.VISUAL)
-        assert len(parsed.geometryObjects) == len(ours.geometryObjects) == 2 * table.n + 1
-
-        def key(g):   # (joint, colour, position) identifies each object in both models
-            return g.parentJoint, tuple(np.round(g.meshColor, 6)), tuple(np.round(g.placement.translation, 12))
-
-        a = sorted(ours.geometryObjects, key=key)
-        b = sorted(parsed.geometryObjects, key=key)
-        for g1, g2 in zip(a, b):
-            assert key(g1) == key(g2)
-            assert type(g1.geometry) is type(g2.geometry)
-            np.testing.assert_allclose(g1.placement.homogeneous, g2.placement.homogeneous, rtol=0, atol=1e-12)
-
-
-def test_geometry_objects_have_the_solids_colours():
-    geom = hu.pinocchio_geometry()
-    colour = {g.name: tuple(g.meshColor) for g in geom.geometryObjects}
-    for s in hu.LINK_SOLIDS:
-        assert colour[s.name] == s.rgba
-    assert colour["foot"] == hu.FOOT_SOLID.rgba
-    assert colour["joint2"] == hu.JOINT_SOLID.rgba
-
-
 def test_bad_tables_get_clear_errors():
     with pytest.raises(ValueError, match=r"row 2 has a = d = 0.*hypot\(a_i, d_i\) > 0"):
         hu.pinocchio_model(hu.DHTable(a=(50, 0, 100), alpha=(0, 0, 0)))
     with pytest.raises(ValueError, match=r"row 1 has a = d = 0"):
         hu.to_urdf(hu.DHTable(a=(0,), alpha=(0.5,)))
     with pytest.raises(ValueError, match=r"row 1 has a = d = 0"):
-        hu.pinocchio_geometry(hu.DHTable(a=(0, 10), alpha=(0, 0)))
+        hu.to_urdf(hu.DHTable(a=(0, 10), alpha=(0, 0)))
     with pytest.raises(ValueError, match="expected a DHTable, got tuple"):
         hu.pinocchio_model((50, 100, 100))
     with pytest.raises(ValueError, match="must be finite"):

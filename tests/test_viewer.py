@@ -174,15 +174,14 @@ def test_animate_moves_other_nodes_with_poses(recorded):
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda vis: hu.animate(vis, {"leg": np.zeros((4, 3))}, fps=0), "fps must be a positive"),
+    (lambda vis: hu.animate(vis, {"leg": np.zeros((4, 3))}, fps=0), r"fps \(samples per second\) must be finite and > 0"),
     (lambda vis: hu.animate(vis, {"leg": np.zeros(3)}, fps=10), r"must have shape \(T, 3\)"),
     (lambda vis: hu.animate(vis, {"a": np.zeros((4, 3)), "b": np.zeros((5, 3))}, fps=10), "same number of samples"),
     (lambda vis: hu.animate(vis, {"leg": np.full((4, 3), np.nan)}, fps=10), "finite"),
     (lambda vis: hu.animate(vis, {}, fps=10, poses={"body": np.eye(4)}), r"shape \(T, 4, 4\)"),
-    (lambda vis: hu.pose_leg(vis, [0.0, 0.0]), r"shape \(3,\)"),
+    (lambda vis: hu.add_leg(vis, q=[0.0, 0.0]), r"shape \(\.\.\., 3\)"),
     (lambda vis: hu.add_path(vis, np.zeros((5, 2))), r"\(T, 3\)"),
-    (lambda vis: hu.add_triad(vis, "t", length_mm=-1.0), "positive length"),
-    (lambda vis: hu.frame_camera(vis, [0, 0, 0], [1, 0, 0], zoom=0), "zoom must be a positive"),
+    (lambda vis: hu.frame_camera(vis, [0, 0, 0], [1, 0, 0], zoom=0), "zoom must be finite and > 0"),
     (lambda vis: hu.stop_viewer(vis), "not made by start_viewer"),
 ])
 def test_bad_input_raises_a_value_error_naming_the_problem(recorded, call, message):
@@ -268,7 +267,7 @@ def test_export_html_holds_the_whole_scene_and_animation_and_no_server(tmp_path)
         t, q, p = hu.leg_step()
         hu.add_ground(vis)
         hu.add_leg(vis)
-        hu.animate_leg(vis, q[::20], fps=50)
+        hu.animate(vis, {"leg": q[::20]}, fps=50)
         out = hu.export_html(vis, tmp_path / "sub" / "leg.html")
     finally:
         hu.stop_viewer(vis)

@@ -2,7 +2,7 @@
 
 Not a test: nothing here asserts a time. Run it on an otherwise idle machine;
 each figure is the best of a few repeats (min), which is the least noisy
-estimate of what the code costs. Per-topic rows come from tests/bench_*.py
+estimate of what the code costs. Per-topic rows come from tests/tools/bench_*.py
 modules, each exposing rows() -> [(label, measured text)] and timing with `best` from here.
 """
 
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 import hexleg_utils as hu  # noqa: E402
@@ -102,7 +102,7 @@ def nbval_rows():
 
 def topic_rows():
     rows = []
-    for path in sorted(glob.glob(str(ROOT / "tests" / "bench_*.py"))):
+    for path in sorted(glob.glob(str(Path(__file__).resolve().parent / "bench_*.py"))):
         spec = importlib.util.spec_from_file_location(Path(path).stem, path)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)

@@ -2,13 +2,14 @@
 
 Every notebook is rendered to HTML with its committed outputs (nbconvert, no re-execution), an
 index lists them in course order under the title of each notebook's H1, and the 3D animations
-(build/leg-step.html from notebook 06, build/hexapod-tripod.html from notebook 07 when it exists)
-are copied next to the pages: the index embeds them, and each notebook's live-viewer cell, whose
-iframe pointed at a meshcat-server on 127.0.0.1, shows its notebook's animation instead.
-An animation that is missing is made by running its notebook in memory (the notebook file is not
-changed), unless --no-execute is given.
+(build/leg-step.html from notebook 06, build/hexapod-tripod.html from notebook 07) are copied next
+to the pages: the index embeds them, and each notebook's live-viewer cell, whose iframe pointed at a
+meshcat-server on 127.0.0.1, shows its notebook's animation instead.
+An animation that is missing or older than its notebook or hexleg_utils.py is made by running its
+notebook in memory (notebook_exports.exported_scene; the notebook file is not changed), unless
+--no-execute is given.
 
-    python tests/build_site.py [--out build/site] [--build build] [--no-execute]
+    python tests/tools/build_site.py [--out build/site] [--build build] [--no-execute]
 
 The site works offline: formulas are typeset by a copy of MathJax 2.7 (from the
 jupyter-server-mathjax package in environment.txt) placed in build/site/mathjax/, instead of
@@ -25,12 +26,8 @@ from pathlib import Path
 
 import nbformat
 
-REPO = Path(__file__).resolve().parents[1]
-NOTEBOOKS = REPO / "notebooks"
-ANIMATIONS = {   # notebook -> the animation it exports to build/
-    "06-meshcat-animation.ipynb": "leg-step.html",
-    "07-hexapod-tripod-gait.ipynb": "hexapod-tripod.html",
-}
+from notebook_exports import BUILD, EXPORTS, NOTEBOOKS, exported_scene
+
 LIVE_VIEWER = re.compile(r'<iframe src="http://127\.0\.0\.1:\d+/static/"')
 MATHJAX_URL = "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"   # relative to the site
 # that MathJax copy carries the STIX-Web fonts only (not MathJax's default TeX fonts): say so before it loads
@@ -61,23 +58,15 @@ def title_html(text):
     return re.sub(r"\$([^$]+)\$", tex, html.escape(text, quote=False))
 
 
-def run_in_memory(path):
-    """Execute a notebook top to bottom in a fresh kernel, from notebooks/, without saving it."""
-    from nbclient import NotebookClient
-    nb = nbformat.read(path, as_version=4)
-    NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
-
-
 def ensure_animations(build, execute):
-    """{notebook name: animation path} for the animations that exist (made first when allowed)."""
+    """{notebook name: animation path} for the animations that exist (made or remade first when allowed)."""
     found = {}
-    for notebook, name in ANIMATIONS.items():
+    for name, notebook in EXPORTS.items():
         target = build / name
-        if not target.exists() and execute and (NOTEBOOKS / notebook).exists():
-            if build.resolve() != (REPO / "build").resolve():
-                raise SystemExit(f"site: {target} is missing; notebooks write to {REPO / 'build'}, run without --build")
-            print(f"site: {name} missing, running {notebook} to make it", file=sys.stderr)
-            run_in_memory(NOTEBOOKS / notebook)
+        if execute and build.resolve() == BUILD.resolve():
+            target = exported_scene(name)
+        elif execute and not target.exists():
+            raise SystemExit(f"site: {target} is missing; notebooks write to {BUILD}, run without --build")
         if target.exists():
             found[notebook] = target
         else:
@@ -154,8 +143,8 @@ def build_site(out, build, execute=True):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=REPO / "build" / "site")
-    parser.add_argument("--build", type=Path, default=REPO / "build", help="where the animations are")
+    parser.add_argument("--out", type=Path, default=BUILD / "site")
+    parser.add_argument("--build", type=Path, default=BUILD, help="where the animations are")
     parser.add_argument("--no-execute", action="store_true", help="never run a notebook to make an animation")
     args = parser.parse_args(argv)
     index = build_site(args.out, args.build, execute=not args.no_execute)

@@ -6,7 +6,7 @@ Not a test: nothing asserts a time. Each figure is the best of a few repeats.
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 import hexleg_utils as hu  # noqa: E402
@@ -23,17 +23,13 @@ print(time.perf_counter() - t0)
 
 
 def rows():
-    """[(label, measured text)]: the 10-cycle default gait, warm and in a cold interpreter; plus its checks."""
-    gait = hu.tripod_gait(cycles=10)
-    n = len(gait.t)
+    """[(label, measured text)]: the 10-cycle default gait, warm and in a cold interpreter."""
+    n = len(hu.tripod_gait(cycles=10).t)
     warm = best(lambda: hu.tripod_gait(cycles=10), repeat=5)
     cold = min(run_python(COLD_GAIT)[0] for _ in range(3))
-    margin = best(lambda: hu.support_margin(gait.feet, gait.stance, gait.body_xyz), repeat=3)
     return [
         (f"tripod_gait(cycles=10): {n} samples x 6 legs, closed-form ik + fk (target <= 1 s)",
          f"{warm * 1e3:.1f} ms warm; {cold:.2f} s in a fresh interpreter (includes lambdifying fk once)"),
-        (f"support_margin over the same {n} samples (convex hull per sample, Python loop)",
-         f"{margin * 1e3:.1f} ms"),
     ]
 
 

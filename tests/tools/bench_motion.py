@@ -4,21 +4,18 @@ The target: a 2 s step at 1 kHz (2000 steps) with `jv` + `rk4` in <= 0.2 s. Meas
 - `hu.leg_step(periods=2)`: the real step of notebook 05 end to end (path tabulation, closed loop K = 1/s);
 - `hu.resolved_rate` alone on the same 2001 samples, with a cheap constant-time velocity callable,
   for every solver x integrator, so the cost of the loop itself is visible and comparable.
-Best of 3 repeats (min). Nothing here asserts a time. Run alone: `.venv/bin/python tests/bench_motion.py`.
+Best of 3 repeats (min). Nothing here asserts a time. Run alone: `.venv/bin/python tests/tools/bench_motion.py`.
 """
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import hexleg_utils as hu  # noqa: E402
 from bench import best  # noqa: E402
-
-
 
 
 def rows():

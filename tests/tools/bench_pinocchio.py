@@ -5,24 +5,21 @@ Side by side, in one run, on the same seeded configurations of the LEG:
 - Pinocchio's foot Jacobian from a Python loop, per call, measured on the first 10^4 of them
   (a loop of 10^6 would take tens of seconds and says nothing more: the per-call cost is flat),
   two ways: ``computeFrameJacobian`` and ``computeJointJacobians`` + ``getFrameJacobian``.
-Best of 3 repeats (min). Nothing here asserts a time. Run alone: `.venv/bin/python tests/bench_pinocchio.py`.
+Best of 3 repeats (min). Nothing here asserts a time. Run alone: `.venv/bin/python tests/tools/bench_pinocchio.py`.
 """
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import hexleg_utils as hu  # noqa: E402
 from bench import best  # noqa: E402
 
 N_HELPER = 10**6
 N_PIN = 10**4
-
-
 
 
 def rows():

@@ -1,0 +1,47 @@
+"""The helper holds only what is shared: every public name is used by a notebook or by another public name.
+
+Read from the files themselves: the notebooks' code cells (as `hu.NAME`) and the helper's own syntax
+tree (names referenced inside the definition of another public function, class or constant).
+"""
+
+import ast
+import json
+from pathlib import Path
+
+import hexleg_utils as hu
+
+REPO = Path(__file__).resolve().parent.parent
+HELPER = ast.parse((REPO / "hexleg_utils.py").read_text())
+
+
+def _public_definitions():
+    """{public name: the syntax node that defines it} for the helper's top level."""
+    out = {}
+    for node in HELPER.body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and not node.name.startswith("_"):
+            out[node.name] = node
+        elif isinstance(node, ast.Assign):
+            for target in node.targets:
+                if isinstance(target, ast.Name) and not target.id.startswith("_") and target.id != "__all__":
+                    out[target.id] = node
+    return out
+
+
+def _notebook_code():
+    return "\n".join("".join(cell["source"]) for path in sorted((REPO / "notebooks").glob("[0-9][0-9]-*.ipynb"))
+                     for cell in json.loads(path.read_text())["cells"] if cell["cell_type"] == "code")
+
+
+def test_all_lists_exactly_the_public_names_the_helper_defines():
+    assert sorted(hu.__all__) == sorted(_public_definitions())
+
+
+def test_every_public_name_is_used_by_a_notebook_or_another_public_name():
+    code = _notebook_code()
+    definitions = _public_definitions()
+    used_inside = {}
+    for name, node in definitions.items():
+        for ref in {n.id for n in ast.walk(node) if isinstance(n, ast.Name)} - {name}:
+            used_inside.setdefault(ref, set()).add(name)
+    unused = [name for name in hu.__all__ if f"hu.{name}" not in code and not used_inside.get(name)]
+    assert unused == [], f"public but used by no notebook and no other public name: {unused}"
