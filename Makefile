@@ -8,8 +8,11 @@ PURELIB = $(shell $(BIN)/python -c "import sysconfig; print(sysconfig.get_paths(
 export PYTHONHASHSEED := 0
 export MPLBACKEND := Agg
 
-NOTEBOOKS := $(sort $(wildcard notebooks/[0-9][0-9]-*.ipynb))
+# The course's notebooks: the fixed list in tests/tools/course.py, not a pattern, so a student's own
+# notebook in notebooks/ (Untitled.ipynb, 03-jacobian-Copy1.ipynb) is never run, rewritten or published.
+NOTEBOOKS := $(shell $(PYTHON) tests/tools/course.py)
 NB ?= $(NOTEBOOKS)
+FORCE ?=
 PYTEST_ARGS ?=
 
 .PHONY: venv lab test bench notebooks site clean
@@ -31,25 +34,25 @@ lab: venv
 	$(BIN)/jupyter lab --notebook-dir=notebooks --ServerApp.ip=127.0.0.1 $(ALLOW_ROOT)
 
 # notebooks before tests: nbval runs 06 and 07, which write build/*.html, before the browser tests open those files.
+# nbval's options (current env, tests/sanitize.cfg, cell timeout) and the choice of notebooks are in
+# notebooks/conftest.py, so a plain `pytest --nbval ...` runs them the same way.
 test: venv
-	$(BIN)/python -m pytest -p no:cacheprovider -rs \
-	  --doctest-modules --nbval --nbval-current-env --nbval-cell-timeout=300 \
-	  --nbval-sanitize-with tests/sanitize.cfg \
+	$(BIN)/python -m pytest -p no:cacheprovider -rs --doctest-modules --nbval \
 	  hexleg_utils.py notebooks tests $(PYTEST_ARGS)
 
 bench: venv
 	$(BIN)/python tests/tools/bench.py
 
-# Re-run notebooks top to bottom in a fresh kernel and store their outputs
-# (what nbval compares against). `make notebooks NB=notebooks/03-jacobian.ipynb` for one.
+# Re-run course notebooks top to bottom in a fresh kernel and store their outputs (what nbval compares
+# against), widget IDs made stable so a second run changes nothing. `make notebooks NB=notebooks/03-jacobian.ipynb`
+# for one. A notebook whose outputs are neither git's last commit's nor the last run's (a student ran cells)
+# is refused unless FORCE=1, and one outside the course always is (tests/tools/run_notebooks.py).
 notebooks: venv
-	cd notebooks && for nb in $(notdir $(NB)); do \
-	  ../$(BIN)/jupyter nbconvert --to notebook --execute --inplace \
-	    --ExecutePreprocessor.timeout=600 --ExecutePreprocessor.kernel_name=python3 --ExecutePreprocessor.record_timing=False "$$nb" || exit 1; \
-	done
+	$(BIN)/python tests/tools/run_notebooks.py $(if $(filter-out 0,$(FORCE)),--force) $(NB)
 
-# The course as a static website in build/site/: every notebook as HTML with its committed
+# The course as a static website in build/site/: every course notebook as HTML with its committed
 # outputs, an index in course order, the 3D animations (made by running 06/07 when missing or stale).
+# It deletes and rebuilds only a site folder it made itself (tests/tools/build_site.py).
 site: venv
 	$(BIN)/python tests/tools/build_site.py
 

@@ -3,13 +3,18 @@ helper function) use. The teaching happens in the notebooks; each docstring ends
 
 Units: mm and rad, as in the seed; Pinocchio, URDF and Meshcat work in metres, converted at those
 boundaries only, through ``MM_TO_M``. Standard DH (Spong): A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
-Sections in derivation order: DH, symbolic, export, numeric, IK, plots, Pinocchio, motion, viewer, hexapod.
+Sections in derivation order: DH, symbolic, export, numeric, IK, plots, Pinocchio, motion, dynamics, viewer,
+hexapod.
 """
 
 from __future__ import annotations
 
+import collections
+import contextlib
 import functools
+import io
 import math
+import os
 import pathlib
 import socket
 import subprocess
@@ -33,6 +38,7 @@ __all__ = [
     "LinkSolid", "LINK_SOLIDS", "JOINT_SOLID", "FOOT_SOLID", "link_solids", "pinocchio_model", "to_urdf",
     "JOINT_LIMITS", "SERVO_TORQUE_NM", "SERVO_SPEED_RAD_S", "STANCE_FOOT", "STEP",
     "dls_damping", "joint_rates", "resolved_rate", "step_path", "leg_step",
+    "symbolic_dynamics", "dynamics", "simulate",
     "start_viewer", "viewer_running", "stop_viewer", "leg_solid_poses", "add_leg",
     "add_ground", "add_path", "frame_camera", "animate", "export_html",
     "HEXAPOD_LEG_NAMES", "HEXAPOD_TRIPODS", "HEXAPOD_BODY_MM", "HEXAPOD_BODY_KG", "HEXAPOD_HIPS",
@@ -41,24 +47,99 @@ __all__ = [
 
 MM_TO_M = 1e-3  # the one conversion factor: helper (mm) -> Pinocchio / URDF / Meshcat (m)
 
-# --------------------------------------------------------------------------- DH
+# ----------------------------------------------------------------------- checks
+# Every input is checked here: the error names the function, the parameter, what was given and what is allowed.
+# Magnitudes <= _MAX (1e6 mm = 1 km, rad, s = 11.6 days, mm/s, 1/s): nothing overflows to inf or NaN (tan(q / 2)
+# stays finite); runs and animations <= _MAX_SAMPLES samples (a gait of that many: ~250 MB); <= _MAX_JOINTS rows.
+_MAX, _MAX_SAMPLES, _MAX_JOINTS = 1e6, 10**5, 100
+_NOT_REAL = (str, bytes, bool, np.bool_, complex, np.complexfloating, type(None))
 
-def _as_float_tuple(name, values):
+class _WrongType(TypeError, ValueError):
+    """A wrong type: a TypeError, and a ValueError as the helper raised before (numpy's AxisError is both too)."""
+
+def _given(value):
+    return f"{repr(value)[:60]}{'...' * (len(repr(value)) > 60)} ({type(value).__name__})"
+
+def _real(where, name, value, lo=None, hi=_MAX, *, open_lo=False, integer=False, symbolic=False):
+    """value as a float (int if integer) in [lo, hi] ((lo, hi] if open_lo; |value| <= hi if lo is None), else a
+    _WrongType (str, bool: never converted) or ValueError "where: name must ..."; symbolic: a sympy Expr passes."""
+    if symbolic and isinstance(value, sp.Expr) and (not value.is_number or value.is_real and value.is_finite):
+        return value
+    kind = "an integer" if integer else "a sympy expression or finite" if symbolic else "finite"
+    low, above = (-hi, "") if lo is None else (lo, f" and {'>' if open_lo else '>='} {lo:g}")
+    rule = kind + above + f", at most {hi:g}" + " in magnitude" * (lo is None)
+    kinds = (int, np.integer) if integer else (int, float, np.integer, np.floating)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, kinds):
+        raise _WrongType(f"{where}: {name} must be {rule}; got {_given(value)}")
+    if not ((low < value if open_lo else low <= value) and value <= hi):   # False for NaN
+        raise ValueError(f"{where}: {name} must be {rule}; got {value!r}")
+    return int(value) if integer else float(value)
+
+def _as_array(where, name, value, shape=(...,), unit="", limit=_MAX):
+    """value as a float array, else "where: name must ...; got ...": real numbers (str, bytes, bool, complex, None:
+    a _WrongType), the shape (``...``: any leading axes, a str: any length), finite with |x| <= limit or x in
+    limit = (lo, hi) (ValueErrors; limit None: any values)."""
+    unit = f" ({unit})" if unit else ""
     try:
-        out = tuple(float(v) for v in values)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"DHTable.{name} must be a sequence of numbers, got {values!r}") from exc
-    bad = [i + 1 for i, v in enumerate(out) if not math.isfinite(v)]
-    if bad:
-        raise ValueError(f"DHTable.{name} must be finite; entries {bad} (1-based) are {[out[i - 1] for i in bad]}")
-    return out
+        arr = np.asarray(value)
+        if arr.dtype.kind not in "iufO" or (arr.dtype == object or not isinstance(value, np.ndarray)) and any(
+                isinstance(x, _NOT_REAL) for x in np.array(value, dtype=object).flat):
+            raise TypeError(name)
+        arr = arr.astype(float, copy=False)
+    except (TypeError, ValueError, OverflowError):
+        raise _WrongType(f"{where}: {name} must be real numbers{unit}; got {_given(value)}") from None
+    lead, tail = shape[:1] == (...,), [n for n in shape if n is not ...]
+    if arr.ndim < len(tail) or (arr.ndim > len(tail) and not lead) or any(
+            isinstance(n, int) and m != n for m, n in zip(arr.shape[arr.ndim - len(tail):], tail)):
+        text = ", ".join("..." if n is ... else str(n) for n in shape) + ("," if len(shape) == 1 else "")
+        raise ValueError(f"{where}: {name} must have shape ({text}); got shape {arr.shape}")
+    lo, hi = (-math.inf, math.inf) if limit is None else limit if isinstance(limit, tuple) else (-limit, limit)
+    ok = limit is None or (arr >= lo) & (arr <= hi) & (np.isfinite(arr) if hi == math.inf else True)
+    if not np.all(ok):
+        idx = [int(i) for i in np.argwhere(~ok)[0]] if arr.ndim else ""
+        rule = f"|{name}| <= {hi:g}" if lo == -hi else f"in [{lo:g}, {hi:g}]"
+        raise ValueError(f"{where}: {name} must be finite{unit}" + (f" and {rule}" if hi < math.inf else "") +
+                         f"; got {name}{idx} = {float(arr[tuple(idx)])!r}")
+    return arr
+
+def _check_table(table, where, n=None, closed_form=False):
+    """table, else a _WrongType (not a DHTable) or ValueError (not n joints; not the closed form of ``ik``)."""
+    ok = isinstance(table, DHTable)
+    if not ok or (n is not None and table.n != n):
+        got = f"{table.n} joints" if ok else _given(table)
+        raise (ValueError if ok else _WrongType)(f"{where}: table must be a {f'{n}-joint ' if n else ''}DHTable "
+                                                 f"(such as hu.LEG); got {got}")
+    if closed_form and not _closed_form(table):
+        raise ValueError(f"{where}: the closed form is for a 3-joint leg with alpha = (-pi/2, 0, 0), d2 = d3 = 0 "
+                         f"(d1 free) and a2 > 0, a3 > 0 (it divides by a2 a3); got {table!r}")
+    return table
+
+def _check_choice(where, name, value, allowed):
+    if not (isinstance(value, str) and value in allowed):
+        raise (ValueError if isinstance(value, str) else _WrongType)(
+            f"{where}: {name} must be one of {', '.join(map(repr, allowed))}; got {_given(value)}")
+
+def _batch(where, **arrays):
+    """The leading batch shape shared by arrays {name: (array, trailing axes)}, else a ValueError naming theirs."""
+    try:
+        return np.broadcast_shapes(*(a.shape[:a.ndim - k] for a, k in arrays.values()))
+    except ValueError:
+        shapes = " and ".join(f"{name} {a.shape}" for name, (a, k) in arrays.items())
+        raise ValueError(f"{where}: the leading (batch) axes of {shapes} must broadcast") from None
+
+def _frozen(x, dtype=None):
+    """A copy of x nothing can write to: its memory is bytes, so even ``setflags(write=True)`` fails."""
+    x = np.asarray(x, dtype=dtype)
+    return np.frombuffer(x.tobytes(), dtype=x.dtype).reshape(x.shape)
+
+# --------------------------------------------------------------------------- DH
 
 @dataclass(frozen=True)
 class DHTable:
     """A standard (Spong) DH table of an n-joint revolute chain (theta_i = q_i, so q is not in it).
 
     a (n,) mm >= 0 along x_i; alpha (n,) rad in [-pi, pi] about x_i; d (n,) mm along z_{i-1} (zeros if
-    omitted). A ValueError names the rows that break a rule. Notebook 01.
+    omitted); |a|, |d| <= 1e6 mm, 1 <= n <= 100. A ValueError names the rows that break a rule. Notebook 01.
     """
 
     a: tuple
@@ -66,22 +147,20 @@ class DHTable:
     d: tuple = field(default=None)
 
     def __post_init__(self):
-        a, alpha = _as_float_tuple("a", self.a), _as_float_tuple("alpha", self.alpha)
-        d = _as_float_tuple("d", self.d) if self.d is not None else (0.0,) * len(a)
-        if not (len(a) == len(alpha) == len(d)):
-            raise ValueError(f"DHTable: a, alpha and d must have equal lengths, got {len(a)}, {len(alpha)} "
-                             f"and {len(d)}")
-        if len(a) == 0:
-            raise ValueError("DHTable: a table needs at least one joint, got 0 rows")
-        neg = [i + 1 for i, v in enumerate(a) if v < 0]
-        if neg:
+        a, alpha = (_as_array("DHTable", k, getattr(self, k), ("n",), u) for k, u in (("a", "mm"), ("alpha", "rad")))
+        d = np.zeros(len(a)) if self.d is None else _as_array("DHTable", "d", self.d, ("n",), "mm")
+        if not (len(a) == len(alpha) == len(d) and 1 <= len(a) <= _MAX_JOINTS):
+            raise ValueError(f"DHTable: a, alpha and d must have equal lengths, at least one joint and at most "
+                             f"{_MAX_JOINTS}; got {len(a)}, {len(alpha)} and {len(d)} rows")
+        if np.any(a < 0):
+            neg = (np.flatnonzero(a < 0) + 1).tolist()
             raise ValueError(f"DHTable.a is a distance (mm) and must be >= 0; rows {neg} (1-based) are negative: "
-                             f"{[a[i - 1] for i in neg]} (flip the sign of the next x axis instead)")
-        wide = [i + 1 for i, v in enumerate(alpha) if abs(v) > math.pi + 1e-12]
-        if wide:
+                             f"{a[a < 0].tolist()} (flip the sign of the next x axis instead)")
+        if np.any(np.abs(alpha) > math.pi + 1e-12):
+            wide = (np.flatnonzero(np.abs(alpha) > math.pi + 1e-12) + 1).tolist()
             raise ValueError(f"DHTable.alpha must lie in [-pi, pi] rad; rows {wide} (1-based) are outside")
         for name, value in (("a", a), ("alpha", alpha), ("d", d)):
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, tuple(value.tolist()))
 
     @property
     def n(self):
@@ -102,12 +181,13 @@ LEG = DHTable(a=(50.0, 100.0, 100.0), alpha=(-math.pi / 2, 0.0, 0.0), d=(0.0, 0.
 # --------------------------------------------------------------------- symbolic
 
 def exact_angle(angle):
-    """An angle (rad) as an exact multiple of pi (denominator <= 12) if it is one, else a Float. Notebook 01.
+    """An angle (rad, |angle| <= 1e6) as an exact multiple of pi (denominator <= 12) if it is one, else a Float;
+    a sympy expression is returned as it is. Notebook 01.
 
     >>> exact_angle(-math.pi / 2), exact_angle(0.3)
     (-pi/2, 0.300000000000000)
     """
-    if isinstance(angle, sp.Basic):
+    if isinstance(_real("exact_angle", "angle (rad)", angle, symbolic=True), sp.Expr):
         return angle
     frac = Fraction(float(angle) / math.pi).limit_denominator(12)
     if abs(float(frac) * math.pi - float(angle)) < 1e-12:
@@ -120,6 +200,8 @@ def dh_transform(theta, d, a, alpha):
     >>> dh_transform(sp.Symbol('theta'), 0, 50, -sp.pi / 2)[:, 3].T
     Matrix([[50*cos(theta), 50*sin(theta), 0, 1]])
     """
+    for name, value in (("theta (rad)", theta), ("d (mm)", d), ("a (mm)", a), ("alpha (rad)", alpha)):
+        _real("dh_transform", name, value, symbolic=True)
     ct, st, ca, sa = sp.cos(theta), sp.sin(theta), sp.cos(alpha), sp.sin(alpha)
     return sp.Matrix([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0, sa, ca, d], [0, 0, 0, 1]])
 
@@ -134,27 +216,27 @@ def trig_simplify(expr):
     """
     if isinstance(expr, sp.MatrixBase):
         return expr.applyfunc(trig_simplify)
+    _real("trig_simplify", "expr", expr, symbolic=True)
     expr = sp.expand(expr)
-    pyth = {p: 1 - sp.cos(p.base.args[0]) ** 2 for p in expr.atoms(sp.Pow)
-            if p.exp == 2 and isinstance(p.base, sp.sin)}
+    pyth = {p: 1 - sp.cos(p.base.args[0]) ** 2 for p in expr.atoms(sp.Pow) if p.exp == 2 and isinstance(p.base, sp.sin)}
     if pyth:
         expr = sp.expand(expr.xreplace(pyth))
     return sp.factor_terms(TR10i(expr))
 
 def dh_symbols(n):
-    """The real symbols (q, a, d) of an n-joint chain: q1..qn (rad), a1..an, d1..dn (mm). Notebook 01.
+    """The real symbols (q, a, d) of an n-joint chain (1 <= n <= 100): q1..qn (rad), a1..an, d1..dn (mm). Notebook 01.
 
     >>> dh_symbols(3)[0]
     (q1, q2, q3)
     """
+    n = _real("dh_symbols", "n (joints)", n, 1, _MAX_JOINTS, integer=True)
     return tuple(sp.symbols(f"{x}1:{n + 1}", real=True) for x in "qad")
 
 @functools.lru_cache(maxsize=None)
 def _symbolic_chain(table, symbolic_lengths, simplify=True):
     q, a_sym, d_sym = dh_symbols(table.n)
     tidy = trig_simplify if simplify else (lambda M: M)
-    T = sp.eye(4)
-    Ts = []
+    T, Ts = sp.eye(4), []
     for i in range(table.n):
         a_i = a_sym[i] if symbolic_lengths else sp.nsimplify(table.a[i])
         d_i = 0 if table.d[i] == 0 else d_sym[i] if symbolic_lengths else sp.nsimplify(table.d[i])
@@ -163,8 +245,7 @@ def _symbolic_chain(table, symbolic_lengths, simplify=True):
     z = [sp.Matrix([0, 0, 1])] + [T[:3, 2] for T in Ts]
     o = [sp.zeros(3, 1)] + [T[:3, 3] for T in Ts]
     cols = [sp.Matrix.vstack(z[i].cross(o[-1] - o[i]), z[i]) for i in range(table.n)]
-    J = tidy(sp.Matrix.hstack(*cols))
-    return tuple(Ts), J
+    return tuple(Ts), tidy(sp.Matrix.hstack(*cols))
 
 def symbolic_transforms(table=LEG):
     """[T_1^0, ..., T_n^0], 4x4 sympy in q1..qn (rad), a1..an (mm) and the non-zero d_i; exact twists.
@@ -174,7 +255,7 @@ def symbolic_transforms(table=LEG):
     >>> symbolic_transforms()[0][:3, 3].T
     Matrix([[a1*cos(q1), a1*sin(q1), 0]])
     """
-    return list(_symbolic_chain(table, True)[0])
+    return [T.copy() for T in _symbolic_chain(_check_table(table, "symbolic_transforms"), True)[0]]   # cache intact
 
 def symbolic_jacobian(table=LEG):
     """The 6 x n geometric Jacobian [J_v; J_omega] of the foot in frame 0, sympy; mm/rad over 1.
@@ -184,7 +265,7 @@ def symbolic_jacobian(table=LEG):
     >>> symbolic_jacobian()[:, 0].T
     Matrix([[-(a1 + a2*cos(q2) + a3*cos(q2 + q3))*sin(q1), (a1 + a2*cos(q2) + a3*cos(q2 + q3))*cos(q1), 0, 0, 0, 1]])
     """
-    return _symbolic_chain(table, True)[1]
+    return _symbolic_chain(_check_table(table, "symbolic_jacobian"), True)[1].copy()
 
 # ---------------------------------------------------------------------- export
 
@@ -199,11 +280,13 @@ def _number(value):
     """A float as the shortest text that reads back exactly: 50.0 -> '50', 0.1 -> '0.1'."""
     return repr(int(value)) if float(value).is_integer() else repr(float(value))
 
-def _check_export(matrix, name, where):
-    if not isinstance(matrix, sp.MatrixBase):
-        raise ValueError(f"{where}: matrix must be a sympy Matrix, got {type(matrix).__name__}")
-    if not (name.isidentifier() and name.isascii()):
+def _check_export(matrix, name, where, identifier=True):
+    if not (isinstance(matrix, sp.MatrixBase) and isinstance(name, str)):
+        raise _WrongType(f"{where}: matrix must be a sympy Matrix and name a str; got {_given(matrix)}, {_given(name)}")
+    if identifier and not (name.isidentifier() and name.isascii()):
         raise ValueError(f"{where}: name must be a valid identifier (letters, digits, _), got {name!r}")
+    if matrix.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+        raise ValueError(f"{where}: matrix must be finite; it holds nan, oo or zoo")
 
 def latex_code(matrix, name):
     r"""LaTeX source ``name = [matrix]`` of a sympy matrix. Notebook 03.
@@ -211,8 +294,7 @@ def latex_code(matrix, name):
     >>> latex_code(sp.Matrix([[sp.cos(sp.Symbol('q1')), 0]]), 'v')
     'v = \\left[\\begin{matrix}\\cos{\\left(q_{1} \\right)} & 0\\end{matrix}\\right]'
     """
-    if not isinstance(matrix, sp.MatrixBase):
-        raise ValueError(f"latex_code: matrix must be a sympy Matrix, got {type(matrix).__name__}")
+    _check_export(matrix, name, "latex_code", identifier=False)
     return f"{name} = {sp.latex(matrix)}"
 
 def numpy_code(matrix, name, table=LEG):
@@ -228,7 +310,7 @@ def numpy_code(matrix, name, table=LEG):
     """
     from sympy.printing.numpy import NumPyPrinter
     _check_export(matrix, name, "numpy_code")
-    q = dh_symbols(table.n)[0]
+    q = dh_symbols(_check_table(table, "numpy_code").n)[0]
     values = _table_values(table)
     unknown = matrix.free_symbols - set(q) - set(values)
     if unknown:
@@ -237,8 +319,7 @@ def numpy_code(matrix, name, table=LEG):
     lengths = [(s, v) for s, v in values.items() if s in matrix.free_symbols]
     args = [str(s) for s in q] + [f"{s}={_number(v)}" for s, v in lengths]
     printer = NumPyPrinter()
-    rows = ["        [" + ", ".join(printer.doprint(e) for e in matrix.row(i)) + "],"
-            for i in range(matrix.rows)]
+    rows = ["        [" + ", ".join(printer.doprint(e) for e in matrix.row(i)) + "]," for i in range(matrix.rows)]
     body = "\n".join(rows).replace("numpy.", "np.")
     return f"def {name}({', '.join(args)}):\n    return np.array([\n{body}\n    ])"
 
@@ -263,7 +344,7 @@ def matlab_function_block(table=LEG):
     >>> print(matlab_function_block().splitlines()[-2])
     y = pinv(jac) * [dx; dy; dz; 0; 0; 0];
     """
-    n = table.n
+    n = _check_table(table, "matlab_function_block").n
     q = dh_symbols(n)[0]
     lengths = "; ".join(f"{s} = {_number(v)}" for s, v in _table_values(table).items()) + ";"
     joints = "; ".join(f"{s} = u({i + 1})" for i, s in enumerate(q)) + ";"
@@ -297,36 +378,28 @@ _TRIG = [{"sin": _half_angle_sin, "cos": _half_angle_cos}, "numpy"]
 
 @functools.lru_cache(maxsize=None)
 def _numeric_chain(table):
-    """lambdified (frames, foot, jacobian) of the symbolic chain with the table's numbers: each takes
-    q1..qn (floats or arrays) and returns the flat list of entries. Only tables with exact twists are
-    simplified first (for random twists it costs seconds and gains little)."""
+    """lambdified (frames, foot, jacobian) of the symbolic chain with the table's numbers: each takes q1..qn
+    (floats or arrays), returns the flat list of entries. Only exact twists are simplified first (for random
+    twists it costs seconds and gains little)."""
     exact = not any(isinstance(exact_angle(al), sp.Float) for al in table.alpha)
     Ts, J = _symbolic_chain(table, False, simplify=exact)
-    q = dh_symbols(table.n)[0]
-    f_frames = sp.lambdify(q, [e for T in Ts for e in T[:3, :]], modules=_TRIG, cse=True)
-    f_foot = sp.lambdify(q, list(Ts[-1][:3, 3]), modules=_TRIG, cse=True)
-    f_jac = sp.lambdify(q, list(J), modules=_TRIG, cse=True)
-    return f_frames, f_foot, f_jac
+    entries = ([e for T in Ts for e in T[:3, :]], list(Ts[-1][:3, 3]), list(J))   # frames, foot, jacobian
+    return tuple(sp.lambdify(dh_symbols(table.n)[0], e, modules=_TRIG, cse=True) for e in entries)
 
-def _check_q(q, table):
-    q = np.asarray(q, dtype=float)
-    if q.ndim == 0 or q.shape[-1] != table.n:
-        raise ValueError(f"q must have shape (..., {table.n}) for a {table.n}-joint table, got shape {q.shape}")
-    if not np.all(np.isfinite(q)):
-        raise ValueError("q must be finite (rad); found NaN or inf")
-    return q
+def _check_q(q, table, where, name="q", lead=(...,)):
+    """q (*lead, n) rad as a float array: finite, |q| <= 1e6 rad (so tan(q / 2) stays finite)."""
+    return _as_array(where, name, q, (*lead, table.n), "rad")
 
-def _evaluate(f, q, table, shape):
-    """Call a lambdified chain function on q (..., n); its flat entries fill an array (..., *shape)."""
-    q = _check_q(q, table)
-    batch = q.shape[:-1]
+def _evaluate(where, which, q, table):
+    """Lambdified chain function ``which`` (0 frames, 1 foot, 2 jacobian) at q (..., n) rad: (..., *shape)."""
+    q = _check_q(q, _check_table(table, where), where)
+    f, shape = _numeric_chain(table)[which], ((table.n, 3, 4), (3,), (6, table.n))[which]
     columns = np.ascontiguousarray(q.reshape(-1, table.n).T)   # contiguous rows: faster ufuncs
     out = np.empty((math.prod(shape), columns.shape[1]))
     for k, entry in enumerate(f(*columns)):
         out[k] = entry
     # entries first in memory, batch first in the view: no transposing copy of large batches
-    out = out.reshape(shape + batch)
-    return np.moveaxis(out, tuple(range(len(shape))), tuple(range(-len(shape), 0)))
+    return np.moveaxis(out.reshape(shape + q.shape[:-1]), tuple(range(len(shape))), tuple(range(-len(shape), 0)))
 
 def frames(q, table=LEG):
     """Poses of frames 0..n in frame 0, (..., n + 1, 4, 4), mm, at q (..., n) rad. Notebook 01.
@@ -334,11 +407,9 @@ def frames(q, table=LEG):
     >>> frames([0, 0, 0])[-1, :3, 3] + 0.0  # + 0.0 turns -0. into 0.
     array([250.,   0.,   0.])
     """
-    top = _evaluate(_numeric_chain(table)[0], q, table, (table.n, 3, 4))
-    out = np.zeros(top.shape[:-3] + (table.n + 1, 4, 4))
-    out[..., 0, :, :] = np.eye(4)
+    top = _evaluate("frames", 0, q, table)
+    out = np.broadcast_to(np.eye(4), top.shape[:-3] + (table.n + 1, 4, 4)).copy()
     out[..., 1:, :3, :] = top
-    out[..., 1:, 3, 3] = 1.0
     return out
 
 def fk(q, table=LEG):
@@ -347,7 +418,7 @@ def fk(q, table=LEG):
     >>> fk(np.zeros((4, 5, 3))).shape
     (4, 5, 3)
     """
-    return _evaluate(_numeric_chain(table)[1], q, table, (3,))
+    return _evaluate("fk", 1, q, table)
 
 def jacobian(q, table=LEG):
     """Geometric Jacobian [J_v; J_omega] of the foot in frame 0, (..., 6, n), mm/rad over 1. Notebook 03.
@@ -357,19 +428,14 @@ def jacobian(q, table=LEG):
            [ 250.,    0.,    0.],
            [   0., -200., -100.]])
     """
-    return _evaluate(_numeric_chain(table)[2], q, table, (6, table.n))
+    return _evaluate("jacobian", 2, q, table)
 
 # --------------------------------------------------------------------------- IK
 
 def _closed_form(table):
-    """True for the tables ``ik`` solves: 3 joints, alpha = (-pi/2, 0, 0), d2 = d3 = 0 (any lengths, d1)."""
-    return (isinstance(table, DHTable) and table.n == 3 and abs(table.alpha[0] + math.pi / 2) < 1e-12
-            and table.alpha[1] == 0 and table.alpha[2] == 0 and table.d[1] == 0 and table.d[2] == 0)
-
-def _check_ik_table(table):
-    if not _closed_form(table):
-        raise ValueError("ik: the closed form is for a 3-joint leg with alpha = (-pi/2, 0, 0) "
-                         f"and d2 = d3 = 0 (d1 free); got {table!r}")
+    """True for the tables ``ik`` solves: 3 joints, alpha = (-pi/2, 0, 0), d2 = d3 = 0, a2, a3 > 0 (any a1, d1)."""
+    return (table.n == 3 and abs(table.alpha[0] + math.pi / 2) < 1e-12 and table.alpha[1] == table.alpha[2] == 0
+            and table.d[1] == table.d[2] == 0 and min(table.a[1:]) > 0)
 
 def reach_range(table=LEG):
     """(r_min, r_max) mm, the foot's distances from joint 2: |a2 - a3| and a2 + a3. Notebook 01.
@@ -377,20 +443,18 @@ def reach_range(table=LEG):
     >>> reach_range()
     (0.0, 200.0)
     """
-    _check_ik_table(table)
+    _check_table(table, "reach_range", closed_form=True)
     return abs(table.a[1] - table.a[2]), table.a[1] + table.a[2]
 
 def _leg_plane(p, table):
     """Foot positions p (..., 3) mm, frame 0, seen from joint 2: r along the coxa, h downward, dist (mm)."""
     x, y, z = np.moveaxis(p, -1, 0)
-    r = np.hypot(x, y) - table.a[0]
-    h = table.d[0] - z
+    r, h = np.hypot(x, y) - table.a[0], table.d[0] - z
     return r, h, np.hypot(r, h)
 
 def _check_reach(p, table, where, subject):
-    """The one reach check: a ValueError naming the first foot position of p (..., 3) mm, frame 0, farther
-    from joint 2 than ``reach_range`` allows (by more than 1e-9 of r_max: rounding); ``subject(index)``
-    says which position it is."""
+    """The one reach check: a ValueError naming the first foot position of p (..., 3) mm, frame 0, farther from
+    joint 2 than ``reach_range`` allows (by more than 1e-9 of r_max: rounding); ``subject(index)`` names it."""
     dist = _leg_plane(p, table)[2]
     lo, hi = reach_range(table)
     out = (dist > hi * (1 + 1e-9)) | (dist < lo - 1e-9 * hi)
@@ -403,22 +467,16 @@ def ik(p, table=LEG, knee="up"):
     """Closed-form IK: joint angles q (..., 3) rad that put the foot at p (..., 3) mm, frame 0.
 
     knee "up" (q3 >= 0, the hexapod stance) or "down"; q1 = atan2(y, x), the coxa toward the foot
-    (the branch q1 + pi is not returned). A ValueError names a target out of reach or not finite.
-    Notebook 01 (the leg plane).
+    (the branch q1 + pi is not returned). A ValueError names a target out of reach or not finite, or a
+    table without the closed form (it needs a2, a3 > 0). Notebook 01 (the leg plane).
 
     >>> ik([150, 0, -100]).round(4)  # femur level, tibia straight down
     array([0.    , 0.    , 1.5708])
     """
-    _check_ik_table(table)
-    if knee not in ("up", "down"):
-        raise ValueError(f"ik: knee must be 'up' or 'down', got {knee!r}")
-    p = np.asarray(p, dtype=float)
-    if p.ndim == 0 or p.shape[-1] != 3:
-        raise ValueError(f"ik: p must have shape (..., 3) in mm, got shape {p.shape}")
-    if not np.all(np.isfinite(p)):
-        idx = tuple(int(i) for i in np.argwhere(~np.all(np.isfinite(p), axis=-1))[0])
-        raise ValueError(f"ik: target p[{idx}] = {p[idx].tolist()} mm is not finite")
-    _check_reach(p, table, "ik", lambda idx: f"target p[{idx}]")
+    _check_table(table, "ik", closed_form=True)
+    _check_choice("ik", "knee", knee, ("up", "down"))
+    p = _as_array("ik", "p", p, (..., 3), "mm")
+    _check_reach(p, table, "ik", lambda idx: f"target p[{idx}]" if idx else "target p")
     _, a2, a3 = table.a
     r, h, dist = _leg_plane(p, table)
     c3 = np.clip((dist ** 2 - a2 ** 2 - a3 ** 2) / (2 * a2 * a3), -1.0, 1.0)
@@ -431,15 +489,10 @@ def ik(p, table=LEG, knee="up"):
 _TRIAD_COLORS = ("tab:red", "tab:green", "tab:blue")   # x, y, z axes of a frame
 _frames_of = frames   # draw_leg's `frames` flag shadows the function inside it
 
-def _positive(where, name, value, *, zero_ok=False):
-    """float(value), or a ValueError "where: name must be ..." unless it is a finite real number > 0
-    (>= 0 with zero_ok); strings and bools are refused, not converted."""
-    rule = ">= 0" if zero_ok else "> 0"
-    if isinstance(value, (str, bytes, bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{where}: {name} must be a number {rule}; got {value!r}")
-    if not math.isfinite(value) or value < 0 or (value == 0 and not zero_ok):
-        raise ValueError(f"{where}: {name} must be finite and {rule}; got {value!r}")
-    return float(value)
+def _check_axes(where, ax):
+    from mpl_toolkits.mplot3d import Axes3D
+    if not isinstance(ax, Axes3D):
+        raise _WrongType(f"{where}: ax must be a 3D matplotlib Axes (add_subplot(projection='3d')); got {_given(ax)}")
 
 def draw_leg(ax, q, table=LEG, frames=True, triad_mm=30.0, color="C0"):
     """Draw the leg at q (n,) rad on a 3D axes, frame 0, mm, with each frame's triad if ``frames``.
@@ -447,11 +500,10 @@ def draw_leg(ax, q, table=LEG, frames=True, triad_mm=30.0, color="C0"):
     Returns {"links": Line3D through o_0..o_n, "triads": per frame its (x, y, z) Line3Ds, "labels":
     per frame its Text}. Notebook 01.
     """
-    q = np.asarray(q, dtype=float)
-    if q.shape != (table.n,):
-        raise ValueError(f"draw_leg: q must have shape ({table.n},) (one configuration, rad), got shape {q.shape}")
+    _check_axes("draw_leg", ax)
+    q = _check_q(q, _check_table(table, "draw_leg"), "draw_leg", lead=())
     if frames:
-        triad_mm = _positive("draw_leg", "triad_mm (mm)", triad_mm)
+        triad_mm = _real("draw_leg", "triad_mm (mm)", triad_mm, 0, open_lo=True)
     T = _frames_of(q, table)
     o = T[:, :3, 3]
     (links,) = ax.plot(o[:, 0], o[:, 1], o[:, 2], "-o", color=color, lw=3, ms=5)
@@ -473,7 +525,8 @@ def leg_axes(ax, table=LEG, title=None):
     >>> leg_axes(Figure().add_subplot(projection="3d")).get_xlim()
     (np.float64(-250.0), np.float64(250.0))
     """
-    half = float(sum(table.a) + sum(abs(d) for d in table.d))
+    _check_axes("leg_axes", ax)
+    half = float(sum(_check_table(table, "leg_axes").a) + sum(abs(d) for d in table.d))
     for axis in "xyz":
         getattr(ax, f"set_{axis}lim")(-half, half)
         getattr(ax, f"set_{axis}label")(f"{axis}0 (mm)")
@@ -487,10 +540,11 @@ def zoom_leg_axes(ax, points_mm, margin_mm=40.0):
 
     Notebook 01.
     """
-    p = np.asarray(points_mm, dtype=float)
-    if p.ndim == 0 or p.shape[-1] != 3 or p.size == 0 or not np.all(np.isfinite(p)):
-        raise ValueError(f"zoom_leg_axes: points_mm must be finite points (..., 3) in mm, got shape {p.shape}")
-    margin_mm = _positive("zoom_leg_axes", "margin_mm (mm)", margin_mm)
+    _check_axes("zoom_leg_axes", ax)
+    p = _as_array("zoom_leg_axes", "points_mm", points_mm, (..., 3), "mm")
+    if p.size == 0:
+        raise ValueError(f"zoom_leg_axes: points_mm must hold at least one point (..., 3); got shape {p.shape}")
+    margin_mm = _real("zoom_leg_axes", "margin_mm (mm)", margin_mm, 0, open_lo=True)
     lo, hi = p.reshape(-1, 3).min(axis=0), p.reshape(-1, 3).max(axis=0)
     centre, half = (lo + hi) / 2, float((hi - lo).max()) / 2 + margin_mm
     from matplotlib.ticker import MaxNLocator
@@ -536,28 +590,23 @@ def link_solids(table=LEG):
 
     Notebook 04.
     """
-    if not isinstance(table, DHTable):
-        raise ValueError(f"expected a DHTable, got {type(table).__name__}")
-    if table.n == len(LINK_SOLIDS):
+    if _check_table(table, "link_solids").n == len(LINK_SOLIDS):
         return LINK_SOLIDS
     return tuple(replace(LINK_SOLIDS[i % 3], name=f"link{i + 1}") for i in range(table.n))
 
 def _solid_m(solid):
     """(outer radius, inner radius, length) of a ``LinkSolid`` in metres; None where the solid has none."""
     r_out = solid.diameter_mm / 2 * MM_TO_M
-    r_in = None if solid.wall_mm is None else r_out - solid.wall_mm * MM_TO_M
-    length = None if solid.length_mm is None else solid.length_mm * MM_TO_M
-    return r_out, r_in, length
+    return (r_out, None if solid.wall_mm is None else r_out - solid.wall_mm * MM_TO_M,
+            None if solid.length_mm is None else solid.length_mm * MM_TO_M)
 
 @functools.lru_cache(maxsize=None)
 def _dh_row_m(table, i):
-    """Tz(d_i) Tx(a_i) Rx(alpha_i) = ``dh_transform(0, d_i, a_i, alpha_i)`` of row i (0-based), (4, 4),
-    translation in metres: DH frame i in the body frame of joint i (the q-independent part of A_i).
-    Cached (sympy is slow to build it), so read-only."""
+    """Tz(d_i) Tx(a_i) Rx(alpha_i) = ``dh_transform(0, d_i, a_i, alpha_i)`` of row i (0-based), (4, 4), in m: DH
+    frame i in the body frame of joint i (the q-independent part of A_i). Cached (sympy is slow), so read-only."""
     T = np.array(dh_transform(0, table.d[i], table.a[i], table.alpha[i]), dtype=float)
     T[:3, 3] *= MM_TO_M
-    T.setflags(write=False)
-    return T
+    return _frozen(T)
 
 def _link_geometry_m(table):
     """Per link, in metres and in the body frame of joint i (frame i-1 turned by q_i about z_{i-1}):
@@ -567,9 +616,8 @@ def _link_geometry_m(table):
         end = _dh_row_m(table, i)[:3, 3]                     # (a_i, 0, d_i), m
         length = math.hypot(end[0], end[2])
         if length == 0.0:
-            raise ValueError(
-                f"pinocchio_model / to_urdf: row {i + 1} has a = d = 0, so link {solid.name!r} has no length for its "
-                f"solid (a tube from o_{i} to o_{i + 1}); a Pinocchio/URDF leg needs hypot(a_i, d_i) > 0 mm")
+            raise ValueError(f"pinocchio_model / to_urdf: row {i + 1} has a = d = 0, so link {solid.name!r} (o_{i} to "
+                             f"o_{i + 1}) has no length for its tube; a Pinocchio/URDF leg needs hypot(a_i, d_i) > 0")
         r_out, r_in, _ = _solid_m(solid)
         mass = solid.density_kg_m3 * math.pi * (r_out ** 2 - r_in ** 2) * length
         u = end / length                                     # tube axis, body frame
@@ -587,7 +635,7 @@ def pinocchio_model(table=LEG):
     SERVO_SPEED_RAD_S. mm -> m here only. Notebook 04.
     """
     import pinocchio as pin
-    links = _link_geometry_m(table)
+    links = _link_geometry_m(_check_table(table, "pinocchio_model"))
     model = pin.Model()
     model.name = "hexleg"
     parent_frame = model.addFrame(pin.Frame("frame0", 0, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
@@ -614,7 +662,7 @@ def to_urdf(table=LEG):
     >>> to_urdf().splitlines()[1]
     '<robot name="hexleg">'
     """
-    links = _link_geometry_m(table)
+    links = _link_geometry_m(_check_table(table, "to_urdf"))
 
     def num(*values):
         return " ".join(repr(float(v)) for v in values)
@@ -625,8 +673,7 @@ def to_urdf(table=LEG):
     def origin_of_row(i):   # Tz(d) Tx(a) Rx(alpha) as URDF xyz (m) and rpy (rad)
         return f'<origin xyz="{num(*_dh_row_m(table, i)[:3, 3])}" rpy="{num(table.alpha[i], 0, 0)}"/>'
 
-    housing_r, _, housing_len = _solid_m(JOINT_SOLID)
-    joint_cyl = f'<cylinder radius="{num(housing_r)}" length="{num(housing_len)}"/>'
+    joint_cyl = f'<cylinder radius="{num(_solid_m(JOINT_SOLID)[0])}" length="{num(_solid_m(JOINT_SOLID)[2])}"/>'
     lines = ['<?xml version="1.0"?>', '<robot name="hexleg">',
              f'  <!-- from a DHTable: a={table.a} mm, alpha={table.alpha} rad, d={table.d} mm -->',
              '  <link name="hip"/>']
@@ -666,10 +713,7 @@ def to_urdf(table=LEG):
 
 # ----------------------------------------------------------------------- motion
 
-JOINT_LIMITS = np.array([[-math.pi / 2, math.pi / 2],
-                         [-math.pi / 2, math.pi / 2],
-                         [0.0, math.pi]])
-JOINT_LIMITS.setflags(write=False)
+JOINT_LIMITS = _frozen([[-math.pi / 2, math.pi / 2], [-math.pi / 2, math.pi / 2], [0.0, math.pi]])
 """Servo travel of joints 1..3, (3, 2) rad, rows (min, max), read-only: the one limit set (notebook 01's
 sliders, the URDF, every check). 180 deg servos, the knee's centred at q3 = pi/2, so 0 (straight) <= q3
 <= pi (folded): ``ik``'s knee-up branch. Notebook 05."""
@@ -679,8 +723,7 @@ SERVO_SPEED_RAD_S = 6.5
 """The servo class behind JOINT_LIMITS, the URDF's effort and velocity: a standard-size hobby servo,
 10 kg·cm stall torque and 0.16 s per 60 deg at 6 V (0.98 N·m, 6.5 rad/s)."""
 
-STANCE_FOOT = np.array([150.0, 0.0, -100.0])
-STANCE_FOOT.setflags(write=False)
+STANCE_FOOT = _frozen([150.0, 0.0, -100.0])
 """The neutral foot, mm, frame 0: q = (0, 0, pi/2), coxa out, femur level, tibia vertical, the hip
 100 mm above the ground. Mid-stance of ``step_path`` and of every leg of ``tripod_gait``; read-only."""
 
@@ -695,18 +738,9 @@ _LIMIT_SLACK = 1e-9     # rad: rounding allowed beyond JOINT_LIMITS
 _DLS_W0 = 0.1           # fraction of the manipulability scale a2 a3 (a1 + a2 + a3) where damping starts
 _DLS_LAM0 = 10.0        # mm: damping at w = 0
 
-def _check_choice(name, value, allowed):
-    if value not in allowed:
-        raise ValueError(f"{name} must be one of {', '.join(repr(a) for a in allowed)}; got {value!r}")
-
-def _check_leg3(table):
-    if not isinstance(table, DHTable) or table.n != 3:
-        raise ValueError(f"resolved-rate motion needs a 3-joint DHTable (3 rates for 3 foot velocities); got {table!r}")
-
 def _check_limits(q, where, at=str):
     """The one joint-limit check: raise a ValueError naming the first joint of q (..., 3) rad outside
     JOINT_LIMITS (beyond 1e-9 rad of rounding); ``at(index)`` says where in the batch it happened."""
-    q = np.asarray(q, dtype=float)
     bad = (q < JOINT_LIMITS[:, 0] - _LIMIT_SLACK) | (q > JOINT_LIMITS[:, 1] + _LIMIT_SLACK) | ~np.isfinite(q)
     if np.any(bad):
         *idx, j = (int(i) for i in np.argwhere(bad)[0])
@@ -726,7 +760,7 @@ def dls_damping(q, *, table=LEG):
     >>> float(dls_damping([0, 0, 0])), float(dls_damping(ik(STANCE_FOOT)))   # straight knee; stance
     (10.0, 0.0)
     """
-    _check_leg3(table)
+    q = _check_q(q, _check_table(table, "dls_damping", 3), "dls_damping")
     return _damping(jacobian(q, table)[..., :3, :], table)
 
 def _rates(q, J, v, solver, table):
@@ -742,9 +776,9 @@ def _rates(q, J, v, solver, table):
         undamped = (lam == 0)[..., None]                  # there: the jv system, to the last bit
         A = np.where(undamped[..., None], Jv, A + (lam ** 2)[..., None, None] * np.eye(3))
         rhs = np.where(undamped, v, rhs)
-    else:
-        scale = ((A * A).sum(axis=(-2, -1)) / 3.0) ** 1.5   # (rms singular value)^3
-        singular = np.abs(np.linalg.det(A)) <= _SINGULAR * scale
+    else:   # jv, pinv6: tested on J_v, what moves the foot (pinv6's J^T J stays invertible through J_omega)
+        scale = ((Jv * Jv).sum(axis=(-2, -1)) / 3.0) ** 1.5   # (rms singular value of J_v)^3
+        singular = np.abs(np.linalg.det(Jv)) <= _SINGULAR * scale
         if singular.any():
             idx = tuple(int(i) for i in np.argwhere(singular)[0])
             raise ValueError(f"joint_rates: the Jacobian is singular at q = {np.round(q[idx], 6).tolist()} rad "
@@ -756,46 +790,37 @@ def joint_rates(q, v, *, solver="jv", table=LEG):
     """Joint rates q_dot (..., 3) rad/s for a wanted foot velocity v (..., 3) mm/s, frame 0.
 
     "jv" solves J_v q_dot = v; "pinv6" is the seed's pinv(J) [v; 0]; "dls" solves (J_v^T J_v + lam^2 I)
-    q_dot = J_v^T v, lam = ``dls_damping``. The undamped solvers refuse a singular matrix (ValueError).
+    q_dot = J_v^T v, lam = ``dls_damping``. jv and pinv6 refuse a singular J_v (ValueError); |v| <= 1e6 mm/s.
     Notebook 05.
 
     >>> joint_rates(ik(STANCE_FOOT), [0, 0, -100.0]).round(4)   # foot down: femur down, knee opens
     array([ 0.,  1., -1.])
     """
-    _check_choice("solver", solver, _SOLVERS)
-    _check_leg3(table)
-    q = _check_q(q, table)
-    v = np.asarray(v, dtype=float)
-    if v.ndim == 0 or v.shape[-1] != 3 or not np.all(np.isfinite(v)):
-        raise ValueError(f"v must be a finite foot velocity of shape (..., 3), mm/s; got shape {v.shape}")
-    q, v = np.broadcast_arrays(q, v)
+    _check_choice("joint_rates", "solver", solver, _SOLVERS)
+    q = _check_q(q, _check_table(table, "joint_rates", 3), "joint_rates")
+    v = _as_array("joint_rates", "v", v, (..., 3), "mm/s")
+    batch = _batch("joint_rates", q=(q, 1), v=(v, 1)) + (3,)
+    q, v = np.broadcast_to(q, batch), np.broadcast_to(v, batch)
     return _rates(q, jacobian(q, table), v, solver, table)
 
 def _check_times(t, where, increasing=False):
-    """t as a float array of times (s): finite, and for the loop 1-D, non-empty, strictly increasing."""
-    try:
-        t = np.asarray(t, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: t must be an array of times in s; got {t!r}") from exc
-    if not np.all(np.isfinite(t)):
-        raise ValueError(f"{where}: t must be finite (s); found NaN or inf")
-    if increasing and (t.ndim != 1 or t.size == 0):
-        raise ValueError(f"{where}: t must be a non-empty 1-D array of times in s; got shape {t.shape}")
+    """t as a float array of times (s), |t| <= 1e6 s; for the loop 1-D, 1 to _MAX_SAMPLES, strictly increasing."""
+    t = _as_array(where, "t", t, ("N",) if increasing else (...,), "s")
+    if increasing and not 1 <= t.size <= _MAX_SAMPLES:
+        raise ValueError(f"{where}: t must be a non-empty 1-D array of at most {_MAX_SAMPLES} times; got {t.size}")
     if increasing and np.any(np.diff(t) <= 0):
         k = int(np.argmax(np.diff(t) <= 0))
         raise ValueError(f"{where}: t must be strictly increasing; t[{k}] = {t[k]} s, t[{k + 1}] = {t[k + 1]} s")
     return t
 
 def _sample(fn, name, times, unit):
-    """fn(times) for a vectorised callable: a finite (len(times), 3) array, or a clear error."""
+    """fn(times) for a vectorised callable: a finite (len(times), 3) array, |x| <= 1e6, or a clear error."""
     try:
-        value = np.broadcast_to(np.asarray(fn(times), dtype=float), (len(times), 3))
+        value = np.broadcast_to(_as_array("resolved_rate", f"{name}(t)", fn(times), limit=None), (len(times), 3))
     except (TypeError, ValueError) as exc:
         raise ValueError(f"resolved_rate: {name}(t) must take an array of times (N,) s and return (N, 3) or (3,) "
                          f"{unit}; it raised {exc!r}") from exc
-    if not np.all(np.isfinite(value)):
-        raise ValueError(f"resolved_rate: {name}(t) must return finite values in {unit}; found NaN or inf")
-    return value
+    return _as_array("resolved_rate", f"{name}(t)", value, unit=unit)
 
 def resolved_rate(q0, foot_velocity, t, *, solver="jv", integrator="rk4", gain=0.0, foot_path=None, table=LEG):
     """Integrate q_dot = ``joint_rates``(q, v(t)) from q0 (3,) rad; the angles at the times t, (len(t), 3) rad.
@@ -803,37 +828,31 @@ def resolved_rate(q0, foot_velocity, t, *, solver="jv", integrator="rk4", gain=0
     foot_velocity(t), t (N,) s -> (N, 3) or (3,) mm/s, frame 0; "euler" or "rk4", one step per interval;
     gain (1/s) > 0 commands v + gain (foot_path(t) - fk(q)). The wanted path must stay in reach; a
     ValueError names the time of a singular solve or a joint leaving JOINT_LIMITS.
-    Notebook 05, where the loop is written out.
+    At most 1e5 times t, |t| <= 1e6 s, |v| <= 1e6 mm/s, gain <= 1e6. Notebook 05, where the loop is written out.
 
     >>> q = resolved_rate(ik(STANCE_FOOT), lambda s: [0.0, 20.0, 0.0], np.linspace(0.0, 1.0, 101))
     >>> (fk(q[-1]) - STANCE_FOOT).round(9) + 0.0   # 1 s at 20 mm/s along y0
     array([ 0., 20.,  0.])
     """
-    _check_choice("solver", solver, _SOLVERS)
-    _check_choice("integrator", integrator, ("euler", "rk4"))
-    _check_leg3(table)
-    q0 = _check_q(q0, table)
-    if q0.shape != (3,):
-        raise ValueError(f"resolved_rate: q0 must have shape (3,) rad, got {q0.shape}")
+    _check_choice("resolved_rate", "solver", solver, _SOLVERS)
+    _check_choice("resolved_rate", "integrator", integrator, ("euler", "rk4"))
+    q0 = _check_q(q0, _check_table(table, "resolved_rate", 3), "resolved_rate", "q0", lead=())
     t = _check_times(t, "resolved_rate", increasing=True)
-    for name, fn in (("foot_velocity", foot_velocity), ("foot_path", foot_path)):
-        if not (callable(fn) or (fn is None and name == "foot_path")):
-            raise ValueError(f"resolved_rate: {name} must be a callable of the times t (s); got {type(fn).__name__}")
-    gain = _positive("resolved_rate", "gain (1/s)", gain, zero_ok=True)
+    if not (callable(foot_velocity) and (foot_path is None or callable(foot_path))):
+        name, fn = ("foot_path", foot_path) if callable(foot_velocity) else ("foot_velocity", foot_velocity)
+        raise _WrongType(f"resolved_rate: {name} must be a callable of the times t (s); got {_given(fn)}")
+    gain = _real("resolved_rate", "gain (1/s)", gain, 0)
     if gain > 0 and foot_path is None:
         raise ValueError("resolved_rate: gain > 0 closes the loop on the foot position: pass foot_path")
     _check_limits(q0, "resolved_rate", lambda _: "at the start (q0)")
-    dt = np.diff(t)
-    tm = t[:-1] + dt / 2                                   # RK4's midpoints
+    dt, tm = np.diff(t), (t[:-1] + t[1:]) / 2                     # RK4's midpoints
     V, Vm = _sample(foot_velocity, "foot_velocity", t, "mm/s"), _sample(foot_velocity, "foot_velocity", tm, "mm/s")
     if foot_path is None:
         P = fk(q0, table) + np.concatenate([np.zeros((1, 3)), np.cumsum(dt[:, None] * (V[:-1] + 4 * Vm + V[1:]) / 6,
                                                                          axis=0)])   # Simpson: exact for cubics
-        Pm = P[:-1]
-        what = "the integrated foot_velocity"
+        Pm, what = P[:-1], "the integrated foot_velocity"
     else:
-        P, Pm = _sample(foot_path, "foot_path", t, "mm"), _sample(foot_path, "foot_path", tm, "mm")
-        what = "foot_path"
+        P, Pm, what = _sample(foot_path, "foot_path", t, "mm"), _sample(foot_path, "foot_path", tm, "mm"), "foot_path"
     if _closed_form(table):             # otherwise no closed-form workspace: the singularity test remains
         _check_reach(P, table, "resolved_rate", lambda k: f"{what} at t = {t[k[0]]:.6g} s")
 
@@ -846,9 +865,7 @@ def resolved_rate(q0, foot_velocity, t, *, solver="jv", integrator="rk4", gain=0
         except ValueError as exc:
             raise ValueError(f"resolved_rate: at t = {s:.6g} s, {exc}") from None
 
-    lo, hi = JOINT_LIMITS[:, 0] - _LIMIT_SLACK, JOINT_LIMITS[:, 1] + _LIMIT_SLACK
-    q = np.empty((len(t), 3))
-    q[0] = q0
+    q = np.tile(q0, (len(t), 1))
     for k, h in enumerate(dt):
         k1 = rate(q[k], t[k], V[k], P[k])
         if integrator == "rk4":
@@ -858,14 +875,12 @@ def resolved_rate(q0, foot_velocity, t, *, solver="jv", integrator="rk4", gain=0
             q[k + 1] = q[k] + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         else:
             q[k + 1] = q[k] + h * k1
-        if not ((q[k + 1] >= lo).all() and (q[k + 1] <= hi).all()):     # also False for NaN
-            _check_limits(q[k + 1], "resolved_rate", lambda _: f"at t = {t[k + 1]:.6g} s")
+        _check_limits(q[k + 1], "resolved_rate", lambda _: f"at t = {t[k + 1]:.6g} s")
     return q
 
 def _gait_phase(t, period, duty, phase):
     """(in_swing, u): whether each time (s) is in the swing, and the fraction u in [0, 1) of its phase."""
-    s = np.mod(np.asarray(t) / period + phase, 1.0)
-    swing = 1.0 - duty
+    s, swing = np.mod(np.asarray(t) / period + phase, 1.0), 1.0 - duty
     in_swing = s < swing
     return in_swing, np.where(in_swing, s / swing, (s - swing) / duty)
 
@@ -877,29 +892,20 @@ def step_path(t, *, center=STANCE_FOOT, step_length=STEP["step_length"], step_he
     moving back along the heading at V = step_length / (duty period). In swing the foot advances over
     the ground on a cycloid V period (u - sin(2 pi u) / (2 pi)) and lifts step_height sin^2(pi u) (u:
     swing fraction), so p and v are continuous. heading (rad from x0 toward y0): the body's forward
-    direction; phase: fraction of a period added. Notebook 05.
+    direction; phase: fraction of a period added. Bounds: |t| <= 1e6 s, period in [1e-3, 1e6] s, duty
+    in [1e-3, 0.999], step_length and step_height in [0, 1e6] mm. Notebook 05.
 
     >>> step_path([0.0, 0.25, 0.5])[0].round(6) + 0.0          # lift-off, top of the swing, touch-down
     array([[ 150.,  -30., -100.],
            [ 150.,    0.,  -70.],
            [ 150.,   30., -100.]])
     """
-    t = _check_times(t, "step_path")
-    center = np.asarray(center, dtype=float)
-    if center.shape != (3,) or not np.all(np.isfinite(center)):
-        raise ValueError(f"step_path: center must be a finite (3,) position in mm; got {center!r}")
-    L = _positive("step_path", "step_length (mm)", step_length, zero_ok=True)
-    H = _positive("step_path", "step_height (mm)", step_height, zero_ok=True)
-    period = _positive("step_path", "period (s)", period)
-    duty = _positive("step_path", "duty (the stance fraction of the period)", duty)
-    if duty >= 1:
-        raise ValueError(f"step_path: duty (the stance fraction of the period) must be in (0, 1); got {duty}")
-    try:
-        heading, phase = float(heading), float(phase)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"step_path: heading (rad) and phase must be numbers; got {heading!r}, {phase!r}") from exc
-    if not (math.isfinite(heading) and math.isfinite(phase)):
-        raise ValueError(f"step_path: heading (rad) and phase must be finite; got {heading}, {phase}")
+    t, center = _check_times(t, "step_path"), _as_array("step_path", "center", center, (3,), "mm")
+    L = _real("step_path", "step_length (mm)", step_length, 0)
+    H = _real("step_path", "step_height (mm)", step_height, 0)
+    period = _real("step_path", "period (s)", period, 1e-3)         # with duty: V and u stay finite and exact
+    duty = _real("step_path", "duty (the stance fraction of the period)", duty, 1e-3, 0.999)
+    heading, phase = (_real("step_path", k, v) for k, v in (("heading (rad)", heading), ("phase", phase)))
     V, t_swing = L / (duty * period), (1.0 - duty) * period
     in_swing, u = _gait_phase(t, period, duty, phase)
     ground = V * period * (u - np.sin(2 * np.pi * u) / (2 * np.pi))        # mm advanced over the ground
@@ -913,30 +919,174 @@ def step_path(t, *, center=STANCE_FOOT, step_length=STEP["step_length"], step_he
 def leg_step(*, periods=1, dt=1e-3, **path):
     """Notebook 05's step: (t (N,) s, q (N, 3) rad, p (N, 3) mm, frame 0) for ``step_path(t, **path)``.
 
-    t = 0, dt, ..., periods * period; ``resolved_rate`` from ik(p(0)), jv + rk4 with gain 1/s.
-    Notebook 05; animated in 06.
+    t = 0, dt, ..., periods * period (at most 1e6 s and 1e5 samples); ``resolved_rate`` from ik(p(0)),
+    jv + rk4 with gain 1/s. Notebook 05; animated in 06.
 
     >>> t, q, p = leg_step()
     >>> t.shape, bool(np.abs(fk(q) - p).max() < 1e-9)
     ((1001,), True)
     """
     step_path(0.0, **path)                       # validates the path keywords
-    duration = _positive("leg_step", "periods", periods) * float(path.get("period", STEP["period"]))
-    dt = _positive("leg_step", "dt (s)", dt)
-    if dt > duration:
-        raise ValueError(f"leg_step: dt = {dt} s must not exceed the run, periods * period = {duration} s")
+    duration = _real("leg_step", "periods", periods, 0, open_lo=True) * float(path.get("period", STEP["period"]))
+    dt = _real("leg_step", "dt (s)", dt, 0, open_lo=True)
+    if not (dt <= duration <= _MAX and duration / dt < _MAX_SAMPLES - 0.5):
+        raise ValueError(f"leg_step: the run, periods * period = {duration:g} s, must be at most {_MAX:g} s and hold "
+                         f"1 to {_MAX_SAMPLES - 1} steps of dt = {dt:g} s; got {duration / dt:.6g} steps")
     t = np.arange(int(round(duration / dt)) + 1) * dt
     q = resolved_rate(ik(step_path(0.0, **path)[0]), lambda s: step_path(s, **path)[1], t, gain=1.0,
                       foot_path=lambda s: step_path(s, **path)[0])
     return t, q, step_path(t, **path)[0]
 
+# --------------------------------------------------------------------- dynamics
+
+_GRAVITY = 9.81   # m/s^2 along -z0, as pinocchio_model's
+
+def _solids(table, solids, where):
+    """Per link (mass kg, COM (3,) m, inertia (3, 3) kg m^2 at the COM), body frame of joint i, as tuples."""
+    links = [(m, com, inertia) for *_, m, com, inertia in _link_geometry_m(_check_table(table, where))]
+    if isinstance(solids, str) and solids == "symbolic":     # a symbol where pinocchio_model's entry is not 0
+        sym = lambda name, i, v: sp.Symbol(f"{name}{i}", real=True) if v != 0 else sp.S.Zero
+        return tuple((sym("m", i, 1), tuple(sym("c" if np.count_nonzero(c) == 1 else "c" + x, i, v) for x, v in
+                      zip("xyz", c)), tuple(tuple(sym("I" + "xyz"[min(r, k)] + "xyz"[max(r, k)], i, I[r, k])
+                      for k in range(3)) for r in range(3))) for i, (_, c, I) in enumerate(links, start=1))
+    solids = links if solids is None else solids
+    if isinstance(solids, str) or not (hasattr(solids, "__len__") and len(solids) == table.n
+                                       and all(hasattr(s, "__len__") and len(s) == 3 for s in solids)):
+        raise ValueError(f"{where}: solids must be None, 'symbolic' or {table.n} triples (mass kg, COM (3,) m, "
+                         f"inertia (3, 3) kg m^2 at the COM), one per link; got {_given(solids)}")
+    out = []
+    for i, (m, c, I) in enumerate(solids, start=1):
+        m = _real(where, f"link {i}'s mass (kg)", m, 0, open_lo=True)
+        c = _as_array(where, f"link {i}'s COM", c, (3,), "m")
+        I = _as_array(where, f"link {i}'s inertia", I, (3, 3), "kg m^2")
+        if np.abs(I - I.T).max() > 1e-12 * np.abs(I).max() or np.linalg.eigvalsh(I)[0] <= 0:
+            raise ValueError(f"{where}: link {i}'s inertia (kg m^2) must be symmetric positive definite; got "
+                             f"{I.tolist()}, eigenvalues {np.linalg.eigvals(I).real.tolist()}")
+        out.append((m, tuple(c.tolist()), tuple(map(tuple, I.tolist()))))
+    return tuple(out)
+
+@functools.lru_cache(maxsize=None)
+def _dynamics(table, solids):
+    """(M, C, g) by notebook 08's steps, in polynomials of s_i, c_i = sin, cos theta_i (theta_i = q_k + ... + q_i
+    over joints with parallel axes) reduced by s_i^2 + c_i^2 = 1 after each product: fast, and no swell."""
+    from sympy.polys.constructor import construct_domain
+    from sympy.polys.rings import ring
+    n, sym, (q, a, d) = table.n, isinstance(solids[0][0], sp.Basic), dh_symbols(table.n)
+    rows = [dh_transform(0, d[i] if table.d[i] else 0, a[i] if table.a[i] else 0, exact_angle(table.alpha[i])) if sym
+            else dh_transform(0, table.d[i] * MM_TO_M, table.a[i] * MM_TO_M, table.alpha[i]) for i in range(n)]
+    entries = [sp.sympify(e) for e in sp.flatten([A.tolist() for A in rows] + list(solids))]
+    domain = construct_domain([e for e in entries if e.is_number], extension=True)[0].get_field() if sym else sp.RR
+    sc = sp.symbols(f"_s1:{n + 1}") + sp.symbols(f"_c1:{n + 1}")
+    R, *x = ring([*sc, *sorted(set().union(*(e.free_symbols for e in entries)), key=str), sp.Symbol("g", real=True),
+                  *sp.symbols(f"qd1:{n + 1}", real=True)], domain)
+    s, c, ideal = x[:n], x[n:2 * n], [x[i] ** 2 + x[n + i] ** 2 - 1 for i in range(n)]
+    red, ring_of = (np.vectorize(f, otypes=[object]) for f in (lambda f: f.rem(ideal), lambda e: R(sp.sympify(e))))
+    start = [max(k for k in range(i + 1) if k == 0 or table.alpha[k - 1] != 0) for i in range(n)]
+    diff = lambda f, k: sum((c[i] * f.diff(s[i]) - s[i] * f.diff(c[i]) for i in range(k, n) if start[i] == start[k]),
+                            R(0)).rem(ideal)                                 # d/dq_k
+    Rot, o, Z, M, V = ring_of(np.eye(3)), ring_of(np.zeros(3)), ring_of(np.zeros((3, n))), ring_of(np.zeros((n, n))), 0
+    for i in range(n):
+        Z[:, i], base = Rot[:, 2], Rot if start[i] == i else base           # z_{i-1}; theta_i turns about base's z
+        Rb = red(base @ np.array([[c[i], -s[i], 0], [s[i], c[i], 0], [0, 0, 1]], dtype=object))   # joint i's body
+        m, com, inertia = (ring_of(np.array(v, dtype=object)) for v in solids[i])
+        p = red(o + Rb @ com)                                                # its COM, frame 0
+        Jv, Jw = np.array([[diff(e, k) for k in range(n)] for e in p], dtype=object), red(Rb.T @ Z)   # Jw: body frame
+        M, V = red(M + (Jv.T @ Jv) * m[()] + Jw.T @ inertia @ Jw), V + p[2] * m[()] * x[-n - 1]
+        A = ring_of(np.array(rows[i].tolist(), dtype=object))
+        o, Rot = red(o + Rb @ A[:3, 3]), red(Rb @ A[:3, :3])
+    dM = [[[diff(M[i, j], k) for k in range(n)] for j in range(n)] for i in range(n)]
+    C = [[(sum((dM[i][j][k] + dM[i][k][j] - dM[j][k][i]) * x[k - n] for k in range(n)) * R(sp.Rational(1, 2)))
+          .rem(ideal) for j in range(n)] for i in range(n)]                  # Christoffel symbols times qd_k
+    theta = [sum(q[start[i]:i + 1]) for i in range(n)]
+    back = dict(zip(sc, [sp.sin(t) for t in theta] + [sp.cos(t) for t in theta]))
+    tidy = trig_simplify if sym and not any(isinstance(exact_angle(al), sp.Float) for al in table.alpha) else sp.S
+    return tuple(sp.Matrix([[tidy(R(f).as_expr().xreplace(back)) for f in row] for row in X])
+                 for X in (M, C, [[diff(V, k)] for k in range(n)]))
+
+def symbolic_dynamics(table=LEG, solids="symbolic"):
+    """(M (n, n), C (n, n), g (n, 1)) of tau = M(q) qdd + C(q, qd) qd + g(q), sympy, SI (kg, m, s, N m).
+
+    Link i's solid, in the body frame of joint i (frame i-1 turned by q_i): "symbolic" (symbols m_i, c_i or cx_i..,
+    Ixx_i.. where pinocchio_model's are non-zero; lengths a_i, d_i in m), None (pinocchio_model's) or given per link
+    as (mass kg > 0, COM (3,) m, inertia (3, 3) kg m^2 at the COM, positive definite). C from the Christoffel
+    symbols, in qd1..qdn (rad/s); g = dV/dq, gravity g (m/s^2) along -z0. Derived in notebook 08.
+
+    >>> symbolic_dynamics()[2].T            # g(q): the leg's weight on the femur and knee
+    Matrix([[0, -g*(a2*m3*cos(q2) + c2*m2*cos(q2) + c3*m3*cos(q2 + q3)), -c3*g*m3*cos(q2 + q3)]])
+    """
+    return tuple(X.copy() for X in _dynamics(table, _solids(table, solids, "symbolic_dynamics")))
+
+@functools.lru_cache(maxsize=None)
+def _numeric_dynamics(table, solids):
+    (M, C, g), qd = _dynamics(table, solids), sp.symbols(f"qd1:{table.n + 1}", real=True)
+    return sp.lambdify(dh_symbols(table.n)[0] + qd, [*M, *C, *g.subs(sp.Symbol("g", real=True), _GRAVITY)],
+                       modules=_TRIG, cse=True)
+
+def dynamics(q, qd, table=LEG, solids=None):
+    """(M (..., n, n) kg m^2, C (..., n, n) kg m^2/s, g (..., n) N m) at q (..., n) rad, qd (..., n) rad/s: the
+    numbers of ``symbolic_dynamics(table, solids)``, lambdified, gravity 9.81 m/s^2; any batch shape. Notebook 08.
+
+    >>> dynamics(ik(STANCE_FOOT), [0.0, 0.0, 0.0])[2].round(4) + 0.0    # the leg's weight on the femur, N m
+    array([ 0.    , -0.0331,  0.    ])
+    """
+    n = _check_table(table, "dynamics").n
+    q, qd = _check_q(q, table, "dynamics"), _as_array("dynamics", "qd", qd, (..., n), "rad/s")
+    batch, f = _batch("dynamics", q=(q, 1), qd=(qd, 1)), _numeric_dynamics(table, _solids(table, solids, "dynamics"))
+    out = np.array(np.broadcast_arrays(*f(*np.concatenate(np.broadcast_arrays(q, qd), -1).reshape(-1, 2 * n).T)))
+    out = np.moveaxis(out, 0, -1).reshape(batch + (-1,))
+    return out[..., :n * n].reshape(batch + (n, n)), out[..., n * n:-n].reshape(batch + (n, n)), out[..., -n:]
+
+def simulate(q0, qd0, t, command, *, foot_force=None, table=LEG, solids=None):
+    """The servo-driven leg, qdd = M^-1 (tau + J_v^T f - C qd - g), by RK4 from q0 (n,) rad, qd0 (n,) rad/s over
+    the times t (N,) s: (q (N, n) rad, qd (N, n) rad/s, tau (N - 1, n) N m). Over step k each servo delivers
+    command(k, q, qd) (n,) N m, read once (a digital loop at the rate of t) and clipped to what it can give:
+    SERVO_TORQUE_NM at rest, falling linearly to 0 at SERVO_SPEED_RAD_S in the direction of motion (braking: the
+    stall torque). foot_force (N - 1, 3) N, frame 0, pushes on the foot (the ground in stance). Notebook 08.
+
+    >>> q, qd, tau = simulate(ik(STANCE_FOOT), [0, 0, 0], [0, 1e-3, 2e-3], lambda k, q, qd: dynamics(q, qd)[2])
+    >>> bool(np.abs(q - q[0]).max() < 1e-15)        # gravity compensated: the leg stays
+    True
+    """
+    n = _check_table(table, "simulate").n
+    x = np.r_[_check_q(q0, table, "simulate", "q0", ()), _as_array("simulate", "qd0", qd0, (n,), "rad/s")]
+    t = _check_times(t, "simulate", increasing=True)
+    F = _as_array("simulate", "foot_force", np.zeros((len(t) - 1, 3)) if foot_force is None else foot_force,
+                  (len(t) - 1, 3), "N")
+    f, jac, out = _numeric_dynamics(table, _solids(table, solids, "simulate")), _numeric_chain(table)[2], [x]
+
+    def rate(x, tau, force):                                                 # (qd, qdd); J_v in m/rad
+        e = np.array(f(*x), dtype=float)
+        tau = tau + np.array(jac(*x[:n])).reshape(6, n)[:3].T @ force * MM_TO_M if force.any() else tau
+        qdd = np.linalg.solve(e[:n * n].reshape(n, n), tau - e[n * n:-n].reshape(n, n) @ x[n:] - e[-n:])
+        return np.concatenate((x[n:], qdd))
+
+    taus = np.empty((len(t) - 1, n))
+    for k, h in enumerate(np.diff(t)):
+        speed = x[n:] / SERVO_SPEED_RAD_S                 # the torque-speed line of a DC motor: 0 at no-load speed
+        tau = taus[k] = np.clip(_as_array("simulate", f"command({k}, q, qd)", command(k, x[:n], x[n:]), (n,), "N m"),
+                                -SERVO_TORQUE_NM * np.clip(1 + speed, 0, 1), SERVO_TORQUE_NM * np.clip(1 - speed, 0, 1))
+        k1 = rate(x, tau, F[k])
+        k2 = rate(x + h / 2 * k1, tau, F[k])
+        k3 = rate(x + h / 2 * k2, tau, F[k])
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + rate(x + h * k3, tau, F[k]))
+        if not np.all(np.abs(x) < _MAX):                                     # also False for NaN
+            raise ValueError(f"simulate: the state diverged at t = {t[k + 1]:.6g} s (|x| > {_MAX:g}); a smaller step?")
+        out.append(x)
+    return np.array(out)[:, :n], np.array(out)[:, n:], taus
+
 # ----------------------------------------------------------------------- viewer
 
-# meshcat's own server listens on every interface; this one listens on loopback only, and
-# reports each viewer page served ("browser=page") and each page connected ("browser=connected").
+# meshcat's own server listens on every interface; this one on loopback only. It reports each viewer page served
+# ("browser=page") and connected ("browser=connected"), and exits once its parent, pid argv[1], ends (not the thread).
 _VIEWER_SERVER = """
+import os, sys, threading, time
 import tornado.web
 from meshcat.servers import zmqserver as z
+def _watch_parent(parent=int(sys.argv.pop(1))):
+    while os.getppid() == parent:
+        time.sleep(0.1)
+    os._exit(0)
+threading.Thread(target=_watch_parent, daemon=True).start()
 _listen = tornado.web.Application.listen
 tornado.web.Application.listen = lambda self, port, address=None, **kw: _listen(self, port, "127.0.0.1", **kw)
 _get, _open = z.StaticFileHandlerNoCache.get, z.WebSocketHandler.open
@@ -960,7 +1110,6 @@ def _to_m(x):
         x *= MM_TO_M
     return x
 
-
 def _meshcat():
     """The meshcat package, imported quietly (0.3.2 imports pyzmq's deprecated zmq.eventloop.ioloop)."""
     import warnings
@@ -980,49 +1129,44 @@ def _material(rgba):
     mg = _meshcat().geometry
     return mg.MeshPhongMaterial(color=_hex_colour(rgba), opacity=float(rgba[3]), transparent=bool(rgba[3] < 1.0))
 
-def _die_with_parent():
-    import ctypes
-    import signal
-    try:   # Linux: the server gets SIGTERM when the process that started it (the kernel) dies
-        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)   # 1 = PR_SET_PDEATHSIG
-    except OSError:
-        pass
-
-def start_viewer():
+def start_viewer(timeout_s=30.0):
     """Start a meshcat-server bound to 127.0.0.1 only; return a ``meshcat.Visualizer`` connected to it.
 
-    The server dies with the process that started it (``stop_viewer`` stops it sooner); show it
-    with ``vis.jupyter_cell(height=...)``. Notebook 06 (tests/test_viewer.py runs real servers).
+    The server ends with the process that started it, whichever thread started it (``stop_viewer`` stops
+    it sooner); show it with ``vis.jupyter_cell(height=...)``. If it exits or is not ready within
+    timeout_s (s), a RuntimeError quotes its last output. Notebook 06 (tests/test_viewer.py runs real servers).
     """
-    import contextlib
-    import io
+    timeout_s = _real("start_viewer", "timeout_s (s)", timeout_s, 0, open_lo=True)
+    proc = subprocess.Popen([sys.executable, "-u", "-c", _VIEWER_SERVER, str(os.getpid())], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    urls, tail, ready, browsers = {}, collections.deque(maxlen=20), threading.Event(), {"page": 0, "connected": 0}
 
-    meshcat = _meshcat()
-    proc = subprocess.Popen([sys.executable, "-u", "-c", _VIEWER_SERVER], stdin=subprocess.DEVNULL,
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
-    urls = {}
-    while len(urls) < 2:
-        line = proc.stdout.readline().decode().strip()
-        if not line and proc.poll() is not None:
-            raise RuntimeError(f"start_viewer: meshcat-server exited with code {proc.returncode} before it was ready")
-        key, sep, value = line.partition("=")
-        if sep and key in ("zmq_url", "web_url"):
-            urls[key] = value
+    def read():   # the server's stdout and stderr until it exits: its URLs, browser events, the rest for errors
+        for raw in proc.stdout:
+            key, sep, value = raw.decode(errors="replace").rstrip().partition("=")
+            if sep and key in ("zmq_url", "web_url"):
+                urls[key] = value
+            elif key == "browser" and value in browsers:
+                browsers[value] += 1
+            else:
+                tail.append(key + sep + value)
+            if len(urls) == 2:
+                ready.set()
+        ready.set()
+
+    thread = threading.Thread(target=read, daemon=True)
+    thread.start()
+    if not ready.wait(timeout_s) or len(urls) < 2:
+        why = "exited" if ready.is_set() else f"was not ready within {timeout_s:g} s"   # set: at its EOF
+        proc.kill()
+        thread.join(timeout=5)
+        proc.stdout.close()
+        raise RuntimeError(f"start_viewer: meshcat-server {why} (exit code {proc.wait()}); its last output:\n"
+                           + ("\n".join(tail) or "(none)"))
     with contextlib.redirect_stdout(io.StringIO()):   # meshcat prints its URL; the notebook shows the viewer instead
-        vis = meshcat.Visualizer(zmq_url=urls["zmq_url"])
-    vis.window.server_proc = proc
-    vis.window.web_url = urls["web_url"]
-    vis.window.browsers = {"page": 0, "connected": 0}
-
-    def count_browsers():
-        for line in proc.stdout:
-            key, _, event = line.decode().strip().partition("=")
-            if key == "browser" and event in vis.window.browsers:
-                vis.window.browsers[event] += 1
-
-    vis.window.browser_thread = threading.Thread(target=count_browsers, daemon=True)
-    vis.window.browser_thread.start()
+        vis = _meshcat().Visualizer(zmq_url=urls["zmq_url"])
+    vis.window.server_proc, vis.window.web_url, vis.window.browsers = proc, urls["web_url"], browsers
+    vis.window.browser_thread = thread
     return vis
 
 def viewer_running(vis):
@@ -1048,7 +1192,7 @@ def stop_viewer(vis):
     """
     proc = getattr(getattr(vis, "window", None), "server_proc", None)
     if proc is None:
-        raise ValueError("stop_viewer: this Visualizer was not made by start_viewer (it has no server process)")
+        raise _WrongType(f"stop_viewer: vis was not made by start_viewer (it has no server process); got {_given(vis)}")
     browsers = vis.window.browsers
     deadline = time.monotonic() + 10.0   # s, for a loading page to connect
     while browsers["page"] > browsers["connected"] and time.monotonic() < deadline and proc.poll() is None:
@@ -1082,7 +1226,7 @@ def leg_solid_poses(table=LEG):
     Link i runs from o_{i-1} to o_i (frame i), joint i's housing sits at o_{i-1} along z_{i-1} (frame
     i-1), the foot at o_n. Notebook 06.
     """
-    T0 = frames(np.zeros(table.n), table)
+    T0 = frames(np.zeros(_check_table(table, "leg_solid_poses").n), table)
     out = []
     for i, solid in enumerate(link_solids(table), start=1):
         p = (np.linalg.inv(T0[i]) @ T0[i - 1][:, 3])[:3]      # o_{i-1} in frame i, mm
@@ -1098,22 +1242,21 @@ def leg_solid_poses(table=LEG):
     out.append((table.n, "foot", FOOT_SOLID, np.eye(4), 0.0))
     return out
 
-def _check_pose(T, what):
-    T = np.asarray(T, dtype=float)
-    if T.ndim < 2 or T.shape[-2:] != (4, 4) or not np.all(np.isfinite(T)):
-        raise ValueError(f"{what} must be finite homogeneous transforms of shape (..., 4, 4), mm, got shape {T.shape}")
-    return T
+def _check_vis(where, vis, name=...):   # name: the scene node's, if the function takes one
+    named = name is not ...
+    if not (isinstance(vis, _meshcat().Visualizer) and (not named or isinstance(name, str) and name)):
+        raise _WrongType(f"{where}: vis must be a meshcat.Visualizer" + " and name a non-empty str" * named +
+                         f"; got {_given(vis)}" + f", {_given(name)}" * named)
 
 def add_leg(vis, name="leg", mount=None, q=None, table=LEG):
     """Draw the leg in Meshcat as its solids at q (n,) rad under node ``name``, posed by mount (4, 4) mm.
 
     Each solid hangs under ``{name}/frame{k}``, set to ``frames(q)[k]``; returns ``name``. Notebook 06.
     """
-    mg = _meshcat().geometry
-    mount = np.eye(4) if mount is None else _check_pose(mount, "add_leg: mount")
-    q = _check_q(np.zeros(table.n) if q is None else q, table)
-    if q.shape != (table.n,):
-        raise ValueError(f"add_leg: q must have shape ({table.n},) (one configuration, rad), got shape {q.shape}")
+    mg, table = _meshcat().geometry, _check_table(table, "add_leg")
+    mount = np.eye(4) if mount is None else _as_array("add_leg", "mount", mount, (4, 4), "mm", limit=math.inf)
+    q = _check_q(np.zeros(table.n) if q is None else q, table, "add_leg", lead=())
+    _check_vis("add_leg", vis, name)
     vis[name].set_transform(_to_m(mount))
     T = _to_m(frames(q, table))
     for k, solid_name, solid, pose, length in leg_solid_poses(table):
@@ -1131,13 +1274,12 @@ def add_ground(vis, z_mm=-100.0, size_mm=(600.0, 600.0), name="ground", rgba=(0.
 
     >>> add_ground(None, size_mm=(600, 0))
     Traceback (most recent call last):
-    ValueError: add_ground: size_mm must be two positive lengths (mm) and z_mm finite, got (600, 0) and -100.0
+    ValueError: add_ground: size_mm must be finite (mm) and in [0.001, 1e+06]; got size_mm[1] = 0.0
     """
     mg = _meshcat().geometry
-    sx, sy = (float(s) for s in size_mm)
-    if not (sx > 0 and sy > 0 and math.isfinite(z_mm)):
-        raise ValueError(f"add_ground: size_mm must be two positive lengths (mm) and z_mm finite, got {size_mm} "
-                         f"and {z_mm}")
+    sx, sy = _as_array("add_ground", "size_mm", size_mm, (2,), "mm", limit=(1e-3, _MAX))
+    z_mm, rgba = _real("add_ground", "z_mm (mm)", z_mm), _as_array("add_ground", "rgba", rgba, (4,), limit=(0, 1))
+    _check_vis("add_ground", vis, name)
     vis[name].set_object(mg.Box(_to_m([sx, sy, 4.0])), _material(rgba))
     vis[name].set_transform(_to_m(body_pose([0.0, 0.0, z_mm - 2.0], np.zeros(3))))
     vis["/Grid"].set_property("visible", False)
@@ -1151,12 +1293,13 @@ def add_path(vis, points_mm, name="leg/foot_path", rgba=(0.85, 0.10, 0.10, 1.0))
 
     >>> add_path(None, [[150, 0, -100]])
     Traceback (most recent call last):
-    ValueError: add_path: points_mm must be a finite (T, 3) array in mm with T >= 2, got shape (1, 3)
+    ValueError: add_path: points_mm must hold T >= 2 points (T, 3) mm; got shape (1, 3)
     """
-    mg = _meshcat().geometry
-    p = np.asarray(points_mm, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 3 or len(p) < 2 or not np.all(np.isfinite(p)):
-        raise ValueError(f"add_path: points_mm must be a finite (T, 3) array in mm with T >= 2, got shape {p.shape}")
+    mg, p = _meshcat().geometry, _as_array("add_path", "points_mm", points_mm, ("T", 3), "mm")
+    if len(p) < 2:
+        raise ValueError(f"add_path: points_mm must hold T >= 2 points (T, 3) mm; got shape {p.shape}")
+    rgba = _as_array("add_path", "rgba", rgba, (4,), limit=(0, 1))
+    _check_vis("add_path", vis, name)
     line = mg.Line(mg.PointsGeometry(_to_m(p).T.astype(np.float32)),
                    mg.LineBasicMaterial(color=_hex_colour(rgba), linewidth=2))
     vis[name].set_object(line)
@@ -1167,13 +1310,12 @@ def frame_camera(vis, target_mm, eye_mm, zoom=1.0):
 
     Notebook 06.
     """
-    target, eye = np.asarray(target_mm, dtype=float), np.asarray(eye_mm, dtype=float)
-    if target.shape != (3,) or eye.shape != (3,) or not np.all(np.isfinite(np.r_[target, eye])):
-        raise ValueError(f"frame_camera: target_mm and eye_mm must be finite points (3,) in mm, got {target_mm} "
-                         f"and {eye_mm}")
+    target, eye = (_as_array("frame_camera", k, v, (3,), "mm") for k, v in (("target_mm", target_mm),
+                                                                             ("eye_mm", eye_mm)))
     if np.array_equal(eye, target):
         raise ValueError(f"frame_camera: eye_mm and target_mm must differ, both are {eye.tolist()}")
-    zoom = _positive("frame_camera", "zoom", zoom)
+    zoom = _real("frame_camera", "zoom", zoom, 0, open_lo=True)
+    _check_vis("frame_camera", vis)
     d = _to_m(eye - target)
     vis["/meshcat"].set_transform(_to_m(body_pose(-target, np.zeros(3))))
     camera = vis["/Cameras/default/rotated/<object>"]
@@ -1183,31 +1325,32 @@ def frame_camera(vis, target_mm, eye_mm, zoom=1.0):
 def animate(vis, legs, fps, poses=None, play=True, repetitions=1000, table=LEG):
     """One Meshcat animation of legs {name: q (T, n) rad} (``add_leg``) and poses {path: (T, 4, 4) mm}.
 
-    Sample k plays at k / fps s; returns the Animation it sent. Notebook 06.
+    Sample k plays at k / fps s; at most 1e5 keyframes (T times the paths). Returns the Animation it sent.
+    Notebook 06.
     """
     Animation = _meshcat().animation.Animation
-    fps = _positive("animate", "fps (samples per second)", fps)
-    tracks = {}
+    fps = _real("animate", "fps (samples per second)", fps, 0, open_lo=True)
+    repetitions = _real("animate", "repetitions", repetitions, 1, integer=True)
+    _check_vis("animate", vis)
+    if not (isinstance(legs, dict) and isinstance(poses, (dict, type(None))) and isinstance(play, (bool, np.bool_))):
+        raise _WrongType(f"animate: legs and poses must be dicts {{path: samples}}, play a bool; got {_given(legs)}, "
+                         f"{_given(poses)}, {play!r}")
+    tracks, table = {}, _check_table(table, "animate")
     for name, q_path in legs.items():
-        q_path = _check_q(q_path, table)
-        if q_path.ndim != 2:
-            raise ValueError(f"animate: legs[{name!r}] must have shape (T, {table.n}), rad, got shape {q_path.shape}")
-        T = _to_m(frames(q_path, table))
+        T = _to_m(frames(_check_q(q_path, table, "animate", f"legs[{name!r}]", lead=("T",)), table))
         tracks.update({f"{name}/frame{k}": T[:, k] for k in range(1, table.n + 1)})
     for path, T in (poses or {}).items():
-        T = _check_pose(T, f"animate: poses[{path!r}]")
-        if T.ndim != 3:
-            raise ValueError(f"animate: poses[{path!r}] must have shape (T, 4, 4), mm, got shape {T.shape}")
-        tracks[path] = _to_m(T)
+        tracks[path] = _to_m(_as_array("animate", f"poses[{path!r}]", T, ("T", 4, 4), "mm", limit=math.inf))
     counts = sorted({len(T) for T in tracks.values()})
-    if len(counts) != 1:
-        raise ValueError(f"animate: every path must have the same number of samples T, got {counts}")
+    if len(counts) != 1 or counts[0] * len(tracks) > _MAX_SAMPLES:
+        raise ValueError(f"animate: every path must have the same number of samples T, and T times the {len(tracks)} "
+                         f"paths must be at most {_MAX_SAMPLES} keyframes; got T = {counts}")
     anim = Animation(default_framerate=fps)
     for k in range(counts[0]):
         with anim.at_frame(vis, k) as frame:
             for path, T in tracks.items():
                 frame[path].set_transform(T[k])
-    vis.set_animation(anim, play=play, repetitions=int(repetitions))
+    vis.set_animation(anim, play=bool(play), repetitions=repetitions)
     return anim
 
 def export_html(vis, path):
@@ -1215,6 +1358,9 @@ def export_html(vis, path):
 
     Notebook 06.
     """
+    _check_vis("export_html", vis)
+    if not isinstance(path, (str, os.PathLike)):
+        raise _WrongType(f"export_html: path must be a str or os.PathLike; got {_given(path)}")
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(vis.static_html(), encoding="utf-8")
@@ -1235,14 +1381,8 @@ HEXAPOD_BODY_KG = 2.0
 """The body's mass, kg: frame, electronics and battery of a small hobby hexapod, the six legs not
 included (each leg's own mass is its solids', ``pinocchio_model``). The one mass of notebooks 04 and 07."""
 
-HEXAPOD_HIPS = (
-    (100.0, 60.0, math.pi / 4),
-    (0.0, 60.0, math.pi / 2),
-    (-100.0, 60.0, 3 * math.pi / 4),
-    (-100.0, -60.0, -3 * math.pi / 4),
-    (0.0, -60.0, -math.pi / 2),
-    (100.0, -60.0, -math.pi / 4),
-)
+HEXAPOD_HIPS = ((100.0, 60.0, math.pi / 4), (0.0, 60.0, math.pi / 2), (-100.0, 60.0, 3 * math.pi / 4),          # left
+                (-100.0, -60.0, -3 * math.pi / 4), (0.0, -60.0, -math.pi / 2), (100.0, -60.0, -math.pi / 4))   # right
 """Per leg 1..6: (x_b mm, y_b mm, heading rad) of the hip (frame 0) on the body (x_b forward, y_b left,
 z_b up): on the box's corners and side centres, z0 = z_b, x0 turned by the heading, pointing straight out."""
 
@@ -1256,8 +1396,7 @@ def hexapod_mounts():
     """
     hips = np.array(HEXAPOD_HIPS)
     zero = np.zeros(len(hips))
-    mounts = body_pose(np.stack([hips[:, 0], hips[:, 1], zero], axis=-1), np.stack([zero, zero, hips[:, 2]], axis=-1))
-    return mounts + 0.0   # -sin(pitch = 0) gives -0.0 entries; + 0.0 makes them 0.0
+    return body_pose(np.c_[hips[:, :2], zero], np.c_[zero, zero, hips[:, 2]]) + 0.0   # -sin(0) = -0.0; + 0.0: 0.0
 
 def body_pose(xyz, rpy):
     """The body frame in the world, (..., 4, 4): xyz (..., 3) mm, R = Rz(yaw) Ry(pitch) Rx(roll), rpy (..., 3) rad.
@@ -1269,20 +1408,14 @@ def body_pose(xyz, rpy):
            [ 1.,  0.],
            [ 0.,  0.]])
     """
-    xyz, rpy = np.asarray(xyz, dtype=float), np.asarray(rpy, dtype=float)
-    if xyz.shape[-1:] != (3,) or rpy.shape[-1:] != (3,):
-        raise ValueError(f"body_pose: xyz and rpy must have shape (..., 3), got {xyz.shape} and {rpy.shape}")
-    if not (np.all(np.isfinite(xyz)) and np.all(np.isfinite(rpy))):
-        raise ValueError("body_pose: xyz (mm) and rpy (rad) must be finite; found NaN or inf")
-    cr, cp, cy = (np.cos(rpy[..., i]) for i in range(3))
-    sr, sp_, sy = (np.sin(rpy[..., i]) for i in range(3))
-    shape = np.broadcast_shapes(xyz.shape[:-1], rpy.shape[:-1])
-    out = np.zeros(shape + (4, 4))
+    xyz, rpy = (_as_array("body_pose", k, v, (..., 3), u, limit) for k, v, u, limit in
+                (("xyz", xyz, "mm", math.inf), ("rpy", rpy, "rad", _MAX)))
+    (cr, cp, cy), (sr, sp_, sy) = np.cos(np.moveaxis(rpy, -1, 0)), np.sin(np.moveaxis(rpy, -1, 0))
+    out = np.broadcast_to(np.eye(4), _batch("body_pose", xyz=(xyz, 1), rpy=(rpy, 1)) + (4, 4)).copy()
     out[..., 0, :3] = np.stack([cy * cp, cy * sp_ * sr - sy * cr, cy * sp_ * cr + sy * sr], axis=-1)
     out[..., 1, :3] = np.stack([sy * cp, sy * sp_ * sr + cy * cr, sy * sp_ * cr - cy * sr], axis=-1)
     out[..., 2, :3] = np.stack([-sp_, cp * sr, cp * cr], axis=-1)
     out[..., :3, 3] = xyz
-    out[..., 3, 3] = 1.0
     return out
 
 @dataclass(frozen=True, eq=False)
@@ -1313,10 +1446,11 @@ def hexapod_feet(body_xyz, body_rpy, q, table=LEG):
     >>> hexapod_feet([0, 0, 100], [0, 0, 0], np.zeros((6, 3)))[1].round(6) + 0.0  # leg 2 stretched along y
     array([  0., 310., 100.])
     """
-    q = np.asarray(q, dtype=float)
-    if q.shape[-2:] != (6, table.n):
-        raise ValueError(f"hexapod_feet: q must have shape (..., 6, {table.n}) rad, got {q.shape}")
-    W = body_pose(body_xyz, body_rpy)[..., None, :, :] @ hexapod_mounts()   # (..., 6, 4, 4): each frame 0 in world
+    xyz, rpy = (_as_array("hexapod_feet", k, v, (..., 3), u, limit) for k, v, u, limit in
+                (("body_xyz", body_xyz, "mm", math.inf), ("body_rpy", body_rpy, "rad", _MAX)))
+    q = _check_q(q, _check_table(table, "hexapod_feet"), "hexapod_feet", lead=(..., 6))
+    _batch("hexapod_feet", body_xyz=(xyz, 1), body_rpy=(rpy, 1), q=(q, 2))
+    W = body_pose(xyz, rpy)[..., None, :, :] @ hexapod_mounts()   # (..., 6, 4, 4): each frame 0 in world
     return np.einsum("...ij,...j->...i", W[..., :3, :3], fk(q, table)) + W[..., :3, 3]
 
 def tripod_gait(*, step_length=STEP["step_length"], step_height=STEP["step_height"], period=STEP["period"],
@@ -1326,25 +1460,26 @@ def tripod_gait(*, step_length=STEP["step_length"], step_height=STEP["step_heigh
     Each leg runs ``step_path`` in its frame 0 (heading: the body's x; tripod 2-4-6 half a period later),
     so notebook 05's step is each leg's step; body speed step_length / (period / 2), hips -center[2]
     high. Joints from ``ik``; feet from q by ``hexapod_feet``. A ValueError names the leg and time of a
-    foot out of reach or a joint beyond JOINT_LIMITS. Notebook 07.
+    foot out of reach or a joint beyond JOINT_LIMITS. At most 1e5 samples, cycles * period <= 1e6 s. Notebook 07.
 
     >>> g = tripod_gait(cycles=1)
     >>> g.q.shape, int(g.stance.sum(axis=1).min()), g.speed
     ((101, 6, 3), 3, 120.0)
     """
-    period = _positive("tripod_gait", "period (s)", period)
-    rate_hz = _positive("tripod_gait", "rate_hz (1/s)", rate_hz)
-    if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
-        raise ValueError(f"tripod_gait: cycles must be an integer >= 1, got {cycles!r}")
-    if period * rate_hz < 4:
-        raise ValueError(f"tripod_gait: rate_hz = {rate_hz} gives {period * rate_hz:.3g} samples per {period:.3g} s "
-                         f"cycle; need >= 4 (raise rate_hz to >= {4 / period:.3g})")
-    step_length = _positive("tripod_gait", "step_length (mm)", step_length)
-    step_height = _positive("tripod_gait", "step_height (mm)", step_height, zero_ok=True)
-    step_path(0.0, center=center)                        # validates center
-    mounts = hexapod_mounts()
-    t = np.arange(int(math.floor(cycles * period * rate_hz + 1e-9)) + 1) / rate_hz
-    speed = float(step_length) / (0.5 * period)
+    _check_table(table, "tripod_gait", closed_form=True)
+    period = _real("tripod_gait", "period (s)", period, 1e-3)
+    rate_hz = _real("tripod_gait", "rate_hz (1/s)", rate_hz, 0, open_lo=True)
+    cycles = _real("tripod_gait", "cycles", cycles, 1, integer=True)
+    samples = int(math.floor(cycles * period * rate_hz + 1e-9)) + 1
+    if period * rate_hz < 4 or cycles * period > _MAX or samples > _MAX_SAMPLES:
+        raise ValueError(f"tripod_gait: rate_hz = {rate_hz:g} gives {period * rate_hz:.3g} samples per {period:.3g} s "
+                         f"cycle, {samples} in {cycles * period:g} s; need >= 4 per cycle (rate_hz >= "
+                         f"{4 / period:.3g}), at most {_MAX_SAMPLES} samples and {_MAX:g} s")
+    step_length = _real("tripod_gait", "step_length (mm)", step_length, 0, open_lo=True)
+    step_height = _real("tripod_gait", "step_height (mm)", step_height, 0)
+    center, mounts = _as_array("tripod_gait", "center", center, (3,), "mm"), hexapod_mounts()
+    duty = 0.5                                           # a tripod gait: each tripod stands half the cycle
+    t, speed = np.arange(samples) / rate_hz, step_length / (duty * period)
     body_xyz = np.stack([speed * t, 0 * t, 0 * t - center[2]], axis=-1)
     body_rpy = np.zeros_like(body_xyz)
     p0, stance = np.empty((len(t), 6, 3)), np.empty((len(t), 6), bool)
@@ -1352,8 +1487,8 @@ def tripod_gait(*, step_length=STEP["step_length"], step_height=STEP["step_heigh
         heading = -HEXAPOD_HIPS[leg][2]                      # the body's x_b, seen in this leg's frame 0
         phase = 0.0 if leg + 1 in HEXAPOD_TRIPODS[0] else 0.5
         p0[:, leg] = step_path(t, center=center, step_length=step_length, step_height=step_height,
-                               period=period, heading=heading, phase=phase)[0]
-        stance[:, leg] = ~_gait_phase(t, period, 0.5, phase)[0]
+                               period=period, duty=duty, heading=heading, phase=phase)[0]
+        stance[:, leg] = ~_gait_phase(t, period, duty, phase)[0]
 
     def at(idx):
         return f"in leg {idx[1] + 1} ({HEXAPOD_LEG_NAMES[idx[1]]}) at t = {t[idx[0]]:.3f} s"
@@ -1362,16 +1497,17 @@ def tripod_gait(*, step_length=STEP["step_length"], step_height=STEP["step_heigh
     q = ik(p0, table)
     _check_limits(q, "tripod_gait", at)
     feet = hexapod_feet(body_xyz, body_rpy, q, table)
-    for arr in (t, body_xyz, body_rpy, q, feet, stance, mounts):
-        arr.setflags(write=False)   # a computed gait is a record: read-only arrays
+    t, body_xyz, body_rpy, q, feet, stance, mounts = map(_frozen, (t, body_xyz, body_rpy, q, feet, stance, mounts))
     return TripodGait(t=t, body_xyz=body_xyz, body_rpy=body_rpy, q=q, feet=feet, stance=stance, mounts=mounts,
-                      period=period, step_length=float(step_length), step_height=float(step_height), speed=speed)
+                      period=period, step_length=step_length, step_height=step_height, speed=speed)
 
 _TRIPOD_RGBA = ((0.00, 0.45, 0.74, 1.0), (0.85, 0.33, 0.10, 1.0))   # trails: tripod 1-3-5 blue, 2-4-6 orange
 
-def _check_gait(gait, where):
-    if not isinstance(gait, TripodGait):
-        raise ValueError(f"{where}: gait must be a TripodGait (from tripod_gait), got {type(gait).__name__}")
+def _check_gait(where, vis, gait):
+    _check_vis(where, vis)
+    if not isinstance(gait, TripodGait) or len(_as_array(where, "gait.t", gait.t, ("T",), "s")) < 2:
+        raise (ValueError if isinstance(gait, TripodGait) else _WrongType)(
+            f"{where}: gait must be a TripodGait (from tripod_gait) of T >= 2 samples, got {_given(gait)}")
 
 def add_hexapod(vis, gait):
     """Draw the hexapod of a ``TripodGait`` in Meshcat at its first sample; return the body's node path.
@@ -1380,7 +1516,7 @@ def add_hexapod(vis, gait):
     (``add_leg`` on ``gait.mounts``), "hexapod/ground" (top at z = 0) and each foot's world path
     "hexapod/trail1..6" (blue tripod 1-3-5, orange 2-4-6). Notebook 07.
     """
-    _check_gait(gait, "add_hexapod")
+    _check_gait("add_hexapod", vis, gait)
     mg = _meshcat().geometry
     add_ground(vis, z_mm=0.0, size_mm=(1200.0, 800.0), name="hexapod/ground")
     body = "hexapod/body"
@@ -1394,7 +1530,7 @@ def add_hexapod(vis, gait):
 
 def animate_hexapod(vis, gait):
     """Animate the hexapod of ``add_hexapod``: body pose and joints over gait.t; the Animation. Notebook 07."""
-    _check_gait(gait, "animate_hexapod")
+    _check_gait("animate_hexapod", vis, gait)
     fps = 1.0 / float(gait.t[1] - gait.t[0])
     legs = {f"hexapod/body/leg{i}": gait.q[:, i - 1] for i in range(1, len(gait.mounts) + 1)}
     return animate(vis, legs, fps, poses={"hexapod/body": body_pose(gait.body_xyz, gait.body_rpy)})

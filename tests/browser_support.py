@@ -9,6 +9,7 @@ test is about to assert (or a generous deadline passes, and the assertion then f
 """
 
 import io
+import os
 import time
 from pathlib import Path
 
@@ -35,6 +36,18 @@ class Requests:
 
     def outside(self, *allowed_prefixes):
         return [u for u in self.urls if not u.startswith(allowed_prefixes)]
+
+
+def launch_chromium(playwright, executable, home):
+    """Headless Chromium that writes nothing outside temporary folders; returns the Playwright Browser.
+
+    Playwright gives it a fresh temporary profile (--user-data-dir in the system's temp folder, deleted on
+    close). What Chromium writes besides the profile (its crash-report database under ~/.config/chromium,
+    dconf's cache under ~/.cache) goes to the folder `home`: HOME and the XDG folders point into it.
+    """
+    env = dict(os.environ, HOME=str(home), XDG_CONFIG_HOME=str(home / ".config"),
+               XDG_CACHE_HOME=str(home / ".cache"), XDG_DATA_HOME=str(home / ".local" / "share"))
+    return playwright.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS, env=env)
 
 
 def pixels(png_bytes):

@@ -4,8 +4,13 @@
 a person without it gets a skip that says how to install it; CI (CI=true)
 gets a failure, so a missing tool can never pass unnoticed.
 
-tests/tools/ holds what `make bench` and `make site` run: not tests, so pytest does not collect it
-(nor import it under --doctest-modules); the tests may import from it (build_site, notebook_exports).
+tests/tools/ holds what `make bench`, `make notebooks` and `make site` run: not tests, so pytest does not
+collect it (nor import it under --doctest-modules); the tests may import from it (build_site,
+notebook_exports, course).
+
+A test run writes only under build/ and temporary folders: IPython, Jupyter, matplotlib and Octave are
+pointed at build/run-home/ (course.set_run_environment, here and in notebooks/conftest.py), and Chromium
+runs with a temporary profile and its home, config and cache folders in a temporary folder.
 """
 
 import os
@@ -18,6 +23,22 @@ import pytest
 
 collect_ignore = ["tools"]
 sys.path.insert(0, str(Path(__file__).resolve().parent / "tools"))
+import course  # noqa: E402
+
+course.set_run_environment()
+
+_THIS = sys.modules[__name__]
+
+
+def pytest_collectstart(collector):
+    """Make `from conftest import require_tool` in a test module find this file.
+
+    notebooks/conftest.py is a module named "conftest" too, and sys.modules keeps whichever pytest imported
+    last (with `pytest` run from the root, or `pytest tests notebooks`, that is the notebooks' one). A test
+    module here is imported while it is collected, so "conftest" is made this file just before.
+    """
+    if isinstance(collector, pytest.File):
+        sys.modules["conftest"] = _THIS
 
 
 def require_tool(name, install):
@@ -40,14 +61,15 @@ def rng_seed():
 # ------------------------------------------------------------------ real browser (tests/test_browser*.py)
 
 @pytest.fixture(scope="session")
-def browser():
-    """One headless Chromium for every browser test of the run (Playwright, software WebGL)."""
-    from browser_support import CHROMIUM_ARGS, SHOTS
+def browser(tmp_path_factory):
+    """One headless Chromium for every browser test of the run (Playwright, software WebGL), writing only
+    in a temporary folder (browser_support.launch_chromium)."""
+    from browser_support import SHOTS, launch_chromium
     executable = require_tool("chromium", "apt-get install chromium")
     from playwright.sync_api import sync_playwright
     SHOTS.mkdir(parents=True, exist_ok=True)
     with sync_playwright() as pw:
-        chromium = pw.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
+        chromium = launch_chromium(pw, executable, tmp_path_factory.mktemp("chromium-home"))
         yield chromium
         chromium.close()
 

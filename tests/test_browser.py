@@ -23,6 +23,7 @@ import nbformat
 import pytest
 
 from browser_support import REPO, SHOTS, Requests, changed_fraction, leg_coloured, play_scene, screenshot_until
+from course import course_notebooks
 from notebook_exports import exported_scene
 
 # Leg-coloured pixels (the orange coxae and green tibiae) at 640 x 400: one leg at notebook 06's camera
@@ -62,13 +63,17 @@ def free_port():
 
 @pytest.fixture
 def jupyterlab(tmp_path):
-    """JupyterLab on a free 127.0.0.1 port with a token, serving a copy of the course.
+    """JupyterLab on a free 127.0.0.1 port with a token, serving a copy of the course's notebooks.
 
     The copy matters: notebook 06 writes ../build/leg-step.html, which then lands in tmp_path,
-    not in the repository. Settings, workspaces and runtime files are private to the run too.
+    not in the repository. Settings, workspaces and runtime files are private to the run too; the rest
+    (kernels' history, notebook signatures) goes to build/run-home/ (tests/conftest.py).
     """
     course = tmp_path / "course"
-    shutil.copytree(REPO / "notebooks", course / "notebooks")
+    (course / "notebooks").mkdir(parents=True)
+    for path in course_notebooks():          # the course, not a student's own notebooks beside it
+        shutil.copy2(path, course / "notebooks")
+    shutil.copytree(REPO / "notebooks" / "img", course / "notebooks" / "img")
     config = tmp_path / "config"
     settings = tmp_path / "settings" / "@jupyterlab" / "notebook-extension"
     settings.mkdir(parents=True)
@@ -78,7 +83,8 @@ def jupyterlab(tmp_path):
     (config / "jupyter_server_config.py").write_text(
         "c.LabApp.news_url = None\n"
         "c.LabApp.check_for_updates_class = 'jupyterlab.handlers.announcements.NeverCheckForUpdate'\n"
-        "c.LabApp.extension_manager = 'readonly'\n")
+        "c.LabApp.extension_manager = 'readonly'\n"
+        "c.LanguageServerManager.autodetect = False\n")     # its search for servers runs npm, which logs to ~/.npm
     port, token = free_port(), secrets.token_hex(16)
     env = dict(os.environ, JUPYTER_CONFIG_DIR=str(config), JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"),
                JUPYTERLAB_SETTINGS_DIR=str(tmp_path / "settings"),

@@ -140,12 +140,19 @@ def test_gait_feet_are_the_independent_chain_of_the_gait_joints(gait):
 
 # ------------------------------------------------------------------ the plan
 
-def test_body_walks_level_at_one_stroke_per_half_period(gait):
+def test_a_standing_foot_moves_back_one_stroke_relative_to_the_body_per_stance(gait):
+    # measured from the feet (fk of the joints) and the body pose, not restated from tripod_gait: relative to
+    # the body a standing foot moves straight back along x at step_length per stance (period / 2), at the
+    # height -center z below the hips; the body's level pose is an input of the plan, so only that is asserted
     kw, g = gait
     center = np.asarray(kw.get("center", hu.STANCE_FOOT), dtype=float)
-    assert g.speed == pytest.approx(g.step_length / (g.period / 2), rel=EPS)   # the stroke per stance
-    np.testing.assert_allclose(g.body_xyz[:, 0], g.speed * g.t, rtol=0, atol=ROUND_MM)
-    np.testing.assert_allclose(g.body_xyz[:, 1:], np.tile([0.0, -center[2]], (len(g.t), 1)), atol=0)
+    rel = g.feet - g.body_xyz[:, None, :]                                   # mm, world axes (body level)
+    dt = g.t[1] - g.t[0]
+    both = g.stance[1:] & g.stance[:-1]                                     # consecutive samples on the ground
+    speed = np.diff(rel, axis=0)[both] / dt                                 # mm/s
+    np.testing.assert_allclose(speed, np.tile([-g.step_length / (g.period / 2), 0, 0], (len(speed), 1)),
+                               rtol=0, atol=2 * ROUND_MM / dt)             # two positions' rounding, over dt
+    np.testing.assert_allclose(rel[..., 2][g.stance], center[2], rtol=0, atol=ROUND_MM)
     np.testing.assert_array_equal(g.body_rpy, 0.0)          # level: an input of the plan, not a measurement
 
 

@@ -56,7 +56,7 @@ def numpy_geometric_jacobian(q, table):
     (dict(a=(50, -100, 100), alpha=(0, 0, 0)), ">= 0"),
     (dict(a=(50, 100, 100), alpha=(0, 4.0, 0)), "[-pi, pi]"),
     (dict(a=(), alpha=()), "at least one joint"),
-    (dict(a=("x", 1, 2), alpha=(0, 0, 0)), "sequence of numbers"),
+    (dict(a=("x", 1, 2), alpha=(0, 0, 0)), "real numbers"),
 ])
 def test_dhtable_rejects_bad_tables_with_a_message_naming_the_problem(kwargs, words):
     with pytest.raises(ValueError) as info:
@@ -222,7 +222,7 @@ def test_knee_up_puts_the_knee_above_the_hip_foot_line():
 
 @pytest.mark.parametrize("p, words", [
     ([400.0, 0.0, 0.0], "out of reach.*reaches 0 to 200 mm"),
-    ([np.nan, 0.0, 0.0], "not finite"),
+    ([np.nan, 0.0, 0.0], "p must be finite"),
     ([100.0, 0.0], r"shape \(\.\.\., 3\)"),
 ])
 def test_ik_rejects_bad_targets_naming_the_target_and_the_range(p, words):
@@ -237,7 +237,7 @@ def test_ik_names_the_first_unreachable_target_in_a_batch():
 
 
 def test_ik_rejects_unknown_knee_and_tables_without_a_closed_form():
-    with pytest.raises(ValueError, match="'up' or 'down'"):
+    with pytest.raises(ValueError, match="knee must be one of 'up', 'down'"):
         hu.ik([150, 0, -100], knee="sideways")
     with pytest.raises(ValueError, match="closed form"):
         hu.ik([150, 0, -100], table=hu.DHTable(a=(50, 100, 100), alpha=(0, 0, 0)))

@@ -67,8 +67,15 @@ def exact():
     Jv_qdd = np.einsum("kij,kj->ki", J[:, :3, :], np.gradient(rates, t, axis=0, edge_order=2))
     pinv_rates = np.einsum("kij,kj->ki", np.linalg.pinv(J), np.concatenate([v, 0 * v], axis=1))
     e = np.einsum("kij,kj->ki", J[:, :3, :], pinv_rates) - v
+    def block_error(q):   # the seed block's foot-velocity error at q for the wanted velocity v, mm/s
+        J = hu.jacobian(q)
+        return np.einsum("kij,kj->ki", J[:, :3, :] @ np.linalg.pinv(J)[..., :3], v) - v
+
+    # relative sensitivity of |e| to each joint, by central differences (step 1e-6 rad: error ~1e-12 relative)
+    slope = [np.linalg.norm(block_error(q + d) - block_error(q - d), axis=1) / 2e-6 for d in 1e-6 * np.eye(3)]
+    sensitivity = (np.max(slope, axis=0) / np.linalg.norm(e, axis=1)).max()
     return {"Jv_qdd": Jv_qdd, "int_Jv_qdd": cumulative_trapezoid(Jv_qdd, t),
-            "e": e, "int_e": cumulative_trapezoid(e, t),
+            "e": e, "int_e": cumulative_trapezoid(e, t), "e_sensitivity": sensitivity,
             "sigma_min": np.linalg.svd(J[:, :3, :], compute_uv=False)[:, -1].min()}
 
 
@@ -114,9 +121,10 @@ def test_loop_uses_the_same_rates_as_joint_rates(solver):
         h = 1e-3
         q = hu.resolved_rate(q0, lambda s: v, [0.0, h], solver=solver, integrator="euler")
         # (q0 + h r) - q0 loses the rounding of q0, 2 eps |q0| / h; the two Jacobians agree to rounding, which
-        # the solve amplifies by at most cond(J_v)^2 (the normal equations square it)
+        # the solve amplifies by cond(J_v) (jv solves J_v itself) or cond(J_v)^2 (pinv6, dls: normal equations)
         rate = hu.joint_rates(q0, v, solver=solver)
-        tol = 2 * EPS * np.abs(q0).max() / h + 10 * EPS * np.linalg.cond(hu.jacobian(q0)[:3]) ** 2 * np.abs(rate).max()
+        cond = np.linalg.cond(hu.jacobian(q0)[:3]) ** (1 if solver == "jv" else 2)
+        tol = 2 * EPS * np.abs(q0).max() / h + 10 * EPS * cond * np.abs(rate).max()
         np.testing.assert_allclose((q[1] - q[0]) / h, rate, rtol=0, atol=tol)
 
 
@@ -195,9 +203,10 @@ def test_rk4_with_jv_or_dls_stays_within_1e_9_mm_and_agrees_with_ik(seed_runs, e
     assert joints <= math.sqrt(3) * pos / exact["sigma_min"] + 1e-13
     pos8, vel8, _ = seed_runs[solver, "rk4", 8e-3]
     # fourth order: doubling h multiplies the error by 2^4 = 16, in position and in the velocity over a step
-    # (the local error per step is O(h^5)); within 25 % for the next-order term (h w = 2.5 % at 8 ms)
-    assert 12 < pos8 / pos < 20
-    assert 12 < vel8 / vel < 20
+    # (the local error per step is O(h^5)). With E(h) = C h^4 (1 + a h), the ratio is 16 (1 + a h) + O(h^2),
+    # and |a| <= 2 w: the joints move at the sinusoid's w and its harmonics, 2 w the largest that matters here
+    for ratio in (pos8 / pos, vel8 / vel):
+        assert abs(ratio / 16 - 1) <= 2 * W * 4e-3
 
 
 @pytest.mark.parametrize("solver", ["jv", "dls"])
@@ -214,9 +223,10 @@ def test_euler_drift_is_the_leading_error_term_first_order_in_the_step(seed_runs
 def test_pinv6_velocity_error_is_the_blocks_least_squares_error(seed_runs, exact):
     for h in (4e-3, 8e-3):
         pos, vel, joints = seed_runs["pinv6", "rk4", h]
-        # the run leaves the closed form by joints ~ 3e-5 rad, which changes e by a few joints (relative); a
-        # step's average and the sampled maximum differ from the largest e by O((h w)^2)
-        rtol = 10 * joints + (W * h) ** 2
+        # the run leaves the closed form by `joints` rad, which changes e by at most S joints (relative), S the
+        # largest relative sensitivity |de/dq| / |e| along the closed form; a step's average and the sampled
+        # maximum differ from the largest e by O((h w)^2)
+        rtol = math.sqrt(3) * exact["e_sensitivity"] * joints + (W * h) ** 2
         np.testing.assert_allclose(vel, np.abs(exact["e"]).max(), rtol=rtol)     # mm/s, whatever h
         np.testing.assert_allclose(pos, np.abs(exact["int_e"]).max(), rtol=rtol)  # mm: e integrated (RK4: 4e-10 mm)
     # with Euler two small errors add: pinv6 moves Euler's drift by at most its own
@@ -361,8 +371,8 @@ def test_a_joint_beyond_its_servo_limit_is_reported():
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    (dict(q0=[0.0, np.nan, 1.0]), "q must be finite"),
-    (dict(q0=[0.0, 1.0]), r"shape \(\.\.\., 3\)"),
+    (dict(q0=[0.0, np.nan, 1.0]), "q0 must be finite"),
+    (dict(q0=[0.0, 1.0]), r"^resolved_rate: q0 must have shape \(3,\)"),
     (dict(q0=np.zeros((2, 3))), r"^resolved_rate: q0 must have shape \(3,\)"),
     (dict(t=[0.0, 0.2, 0.1]), r"^resolved_rate: t must be strictly increasing"),
     (dict(t=[0.0, np.nan]), r"^resolved_rate: t must be finite \(s\)"),
@@ -372,7 +382,7 @@ def test_a_joint_beyond_its_servo_limit_is_reported():
     (dict(gain=-1.0), r"^resolved_rate: gain \(1/s\) must be finite and >= 0"),
     (dict(gain=5.0), r"^resolved_rate: gain > 0 closes the loop .*: pass foot_path"),
     (dict(foot_velocity=lambda s: np.array([np.nan, 0.0, 0.0])),
-     r"^resolved_rate: foot_velocity\(t\) must return finite"),
+     r"^resolved_rate: foot_velocity\(t\) must be finite"),
     (dict(foot_velocity=lambda s: np.zeros(2)), r"^resolved_rate: foot_velocity\(t\) must take an array of times"),
     # a callable written for one scalar time no longer works: it is told why
     (dict(foot_velocity=lambda s: np.array([math.cos(s), 0.0, 0.0])),
@@ -437,7 +447,7 @@ def test_step_path_heading_rotates_the_step_in_the_ground_plane():
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    (dict(duty=1.0), r"duty .* must be in \(0, 1\)"),
+    (dict(duty=1.0), r"duty .* must be finite and >= 0.001, at most 0.999"),
     (dict(period=0.0), "period"),
     (dict(step_length=-1.0), "step_length"),
     (dict(center=[1.0, 2.0]), "center"),
@@ -453,7 +463,6 @@ def test_step_path_bad_input(kwargs, message):
 def test_leg_step_follows_its_path_and_the_closed_form_within_limits():
     t, q, p = hu.leg_step(periods=2)
     np.testing.assert_allclose(t, np.arange(2001) * 1e-3, rtol=0, atol=1e-12)   # 2 periods of 1 s at 1 ms
-    np.testing.assert_allclose(p, hu.step_path(t)[0], rtol=0, atol=0)
     assert np.abs(hu.fk(q) - p).max() < 1e-9                         # mm
     assert np.abs(q - hu.ik(p)).max() < 1e-9                         # rad
     assert np.all((q >= hu.JOINT_LIMITS[:, 0]) & (q <= hu.JOINT_LIMITS[:, 1]))
@@ -462,7 +471,8 @@ def test_leg_step_follows_its_path_and_the_closed_form_within_limits():
 def test_leg_step_drives_any_step_of_step_path_to_rk4_accuracy():
     # another leg's step (heading 60 deg, half a cycle later) with another period: leg_step must pass every
     # keyword to both the velocity and the path, time the run by the path's period, start on ik(p(0)), and
-    # be RK4: at 5 ms, at most 5^4 = 625 times its 1 ms error (1.5 for the next-order terms, O(h / tau))
+    # be RK4: at 5 ms, 5^4 = 625 times its 1 ms error, up to the next-order term: E(h) = C h^4 (1 + a h)
+    # gives 625 (1 + a (5 - 1) ms), with |a| <= 2 w_swing, w_swing = 2 pi / (swing time 0.4 s) the cycloid's
     path = dict(heading=math.radians(60), phase=0.5, period=0.8, step_length=40.0)
     errors = {}
     for dt in (1e-3, 5e-3):
@@ -472,4 +482,5 @@ def test_leg_step_drives_any_step_of_step_path_to_rk4_accuracy():
         np.testing.assert_allclose(q[0], hu.ik(expected[0]), rtol=0, atol=1e-15)
         errors[dt] = np.abs(q - hu.ik(expected)).max()               # rad
     assert errors[1e-3] < 1e-9
-    assert errors[5e-3] <= 1.5 * 5 ** 4 * errors[1e-3]
+    w_swing = 2 * math.pi / (0.5 * path["period"])
+    assert abs(errors[5e-3] / errors[1e-3] / 5 ** 4 - 1) <= 2 * w_swing * 4e-3

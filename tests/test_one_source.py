@@ -6,8 +6,10 @@ tree (names referenced inside the definition of another public function, class o
 
 import ast
 import json
+import re
 from pathlib import Path
 
+import course
 import hexleg_utils as hu
 
 REPO = Path(__file__).resolve().parent.parent
@@ -28,8 +30,10 @@ def _public_definitions():
 
 
 def _notebook_code():
-    return "\n".join("".join(cell["source"]) for path in sorted((REPO / "notebooks").glob("[0-9][0-9]-*.ipynb"))
-                     for cell in json.loads(path.read_text())["cells"] if cell["cell_type"] == "code")
+    """The course notebooks' code cells, comments left out (a name mentioned in a comment is not a use)."""
+    cells = ("".join(cell["source"]) for path in course.course_notebooks()
+             for cell in json.loads(path.read_text())["cells"] if cell["cell_type"] == "code")
+    return "\n".join(re.sub(r"#.*", "", cell) for cell in cells)
 
 
 def test_all_lists_exactly_the_public_names_the_helper_defines():
@@ -43,5 +47,6 @@ def test_every_public_name_is_used_by_a_notebook_or_another_public_name():
     for name, node in definitions.items():
         for ref in {n.id for n in ast.walk(node) if isinstance(n, ast.Name)} - {name}:
             used_inside.setdefault(ref, set()).add(name)
-    unused = [name for name in hu.__all__ if f"hu.{name}" not in code and not used_inside.get(name)]
+    unused = [name for name in hu.__all__
+              if not re.search(rf"\bhu\.{name}\b", code) and not used_inside.get(name)]
     assert unused == [], f"public but used by no notebook and no other public name: {unused}"

@@ -152,7 +152,7 @@ def test_bad_tables_get_clear_errors():
         hu.to_urdf(hu.DHTable(a=(0,), alpha=(0.5,)))
     with pytest.raises(ValueError, match=r"row 1 has a = d = 0"):
         hu.to_urdf(hu.DHTable(a=(0, 10), alpha=(0, 0)))
-    with pytest.raises(ValueError, match="expected a DHTable, got tuple"):
+    with pytest.raises(ValueError, match=r"table must be a DHTable .*got \(50, 100, 100\) \(tuple\)"):
         hu.pinocchio_model((50, 100, 100))
     with pytest.raises(ValueError, match="must be finite"):
         hu.pinocchio_model(hu.DHTable(a=(50, float("nan")), alpha=(0, 0)))

@@ -179,7 +179,7 @@ def test_animate_moves_other_nodes_with_poses(recorded):
     (lambda vis: hu.animate(vis, {"a": np.zeros((4, 3)), "b": np.zeros((5, 3))}, fps=10), "same number of samples"),
     (lambda vis: hu.animate(vis, {"leg": np.full((4, 3), np.nan)}, fps=10), "finite"),
     (lambda vis: hu.animate(vis, {}, fps=10, poses={"body": np.eye(4)}), r"shape \(T, 4, 4\)"),
-    (lambda vis: hu.add_leg(vis, q=[0.0, 0.0]), r"shape \(\.\.\., 3\)"),
+    (lambda vis: hu.add_leg(vis, q=[0.0, 0.0]), r"shape \(3,\)"),
     (lambda vis: hu.add_path(vis, np.zeros((5, 2))), r"\(T, 3\)"),
     (lambda vis: hu.frame_camera(vis, [0, 0, 0], [1, 0, 0], zoom=0), "zoom must be finite and > 0"),
     (lambda vis: hu.stop_viewer(vis), "not made by start_viewer"),
@@ -230,16 +230,27 @@ def process_gone(pid):
         return True
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux only")
-def test_server_dies_when_the_kernel_that_started_it_is_killed():
+STARTED_IN = {   # kernel code that leaves the Visualizer in `vis`
+    "main thread": "vis = hu.start_viewer()\n",
+    # the thread ends before the kernel does: the server's lifetime is the process's, not the thread's
+    # (PR_SET_PDEATHSIG, per thread, killed it at once; seen: gone within the 1 s below)
+    "worker thread": "box = []\nworker = threading.Thread(target=lambda: box.append(hu.start_viewer()))\n"
+                     "worker.start()\nworker.join()\nvis = box[0]\n",
+}
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc to see the server; Linux only")
+@pytest.mark.parametrize("started_in", sorted(STARTED_IN))
+def test_server_dies_when_the_kernel_that_started_it_is_killed(started_in):
     kernel = subprocess.Popen(
-        [sys.executable, "-c", "import time, hexleg_utils as hu\n"
-         "vis = hu.start_viewer(); print(vis.window.server_proc.pid, flush=True); time.sleep(60)"],
+        [sys.executable, "-c", "import threading, time, hexleg_utils as hu\n" + STARTED_IN[started_in] +
+         "print(vis.window.server_proc.pid, flush=True)\ntime.sleep(60)"],
         stdout=subprocess.PIPE, text=True)
     server_pid = None
     try:
         server_pid = int(kernel.stdout.readline())
-        assert not process_gone(server_pid)
+        time.sleep(1.0)                                                          # s: time to die, were it to
+        assert not process_gone(server_pid), f"meshcat-server died with the {started_in} that started it"
         kernel.send_signal(signal.SIGKILL)                                       # no atexit, no cleanup
         kernel.wait()
         deadline = time.monotonic() + 30                                         # s; ~0.1 s when idle

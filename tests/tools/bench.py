@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 import hexleg_utils as hu  # noqa: E402
+import course  # noqa: E402  (tests/tools/, this script's folder, is on sys.path)
 
 COLD_SYMBOLIC = """
 import time
@@ -87,11 +88,11 @@ def core_rows():
 def nbval_rows():
     rows = []
     env = dict(os.environ, PYTHONHASHSEED="0", MPLBACKEND="Agg")
-    for label, pattern, target in (("notebooks 01-03", "0[1-3]-*.ipynb", " (target <= 20 s)"),
-                                   ("all notebooks", "[0-9][0-9]-*.ipynb", "")):
-        nbs = sorted(glob.glob(str(ROOT / "notebooks" / pattern)))
-        cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--nbval", "--nbval-current-env",
-               "--nbval-sanitize-with", str(ROOT / "tests" / "sanitize.cfg"), *nbs]
+    notebooks = [str(p) for p in course.course_notebooks()]
+    for label, nbs, target in (("notebooks 01-03", notebooks[:3], " (target <= 20 s)"),
+                               ("all notebooks", notebooks, "")):
+        # nbval's options (current env, sanitize file, cell timeout) come from notebooks/conftest.py, as in make test
+        cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--nbval", *nbs]
         t0 = time.perf_counter()
         res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
         wall = time.perf_counter() - t0
@@ -111,6 +112,7 @@ def topic_rows():
 
 
 def main():
+    course.set_run_environment()          # kernels' history and caches under build/run-home/
     print(f"hexleg make bench — {os.cpu_count()} cores, Python {sys.version.split()[0]}, numpy {np.__version__}")
     for group in (core_rows, topic_rows, nbval_rows):
         for label, text in group():

@@ -11,6 +11,10 @@ notebook in memory (notebook_exports.exported_scene; the notebook file is not ch
 
     python tests/tools/build_site.py [--out build/site] [--build build] [--no-execute]
 
+Only the course's notebooks (the list in tests/tools/course.py) are published; a student's own notebook in
+notebooks/ never is. The builder deletes and rewrites --out only if the folder is one it made (it holds the
+marker file .hexleg-site) or is empty; any other folder is refused, with a message, and left as it is.
+
 The site works offline: formulas are typeset by a copy of MathJax 2.7 (from the
 jupyter-server-mathjax package in environment.txt) placed in build/site/mathjax/, instead of
 nbconvert's default CDN, and nbconvert's require.js line (a CDN script that only widget and
@@ -26,7 +30,8 @@ from pathlib import Path
 
 import nbformat
 
-from notebook_exports import BUILD, EXPORTS, NOTEBOOKS, exported_scene
+import course
+from notebook_exports import BUILD, EXPORTS, exported_scene
 
 LIVE_VIEWER = re.compile(r'<iframe src="http://127\.0\.0\.1:\d+/static/"')
 MATHJAX_URL = "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"   # relative to the site
@@ -36,8 +41,32 @@ MATHJAX_FONTS = ('<script type="text/x-mathjax-config">MathJax.Hub.Config({"HTML
 REQUIRE_JS = re.compile(r'<script src="https://[^"]*require\.min\.js"></script>\n?')
 
 
+MARKER = ".hexleg-site"       # written into every site folder the builder makes: the folders it may delete
+
+
 def course_notebooks():
-    return sorted(NOTEBOOKS.glob("[0-9][0-9]-*.ipynb"))
+    return course.course_notebooks()
+
+
+class NotASiteFolder(SystemExit):
+    """--out names a folder the builder did not make: it is refused, never deleted."""
+
+
+def clear_site_folder(out):
+    """Make `out` an empty folder holding only MARKER, deleting it first only if it was made by the builder
+    (MARKER in it) or is empty; refuse (NotASiteFolder, nothing touched) a file or a folder with other content."""
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise NotASiteFolder(f"site: {out} exists and is not a folder; not touching it. Choose another --out.")
+    if out.exists():
+        if (out / MARKER).is_file():
+            shutil.rmtree(out)
+        elif any(out.iterdir()):
+            raise NotASiteFolder(
+                f"site: {out} is not empty and was not made by build_site.py (it has no {MARKER} file); "
+                "not deleting it. Choose another --out, or empty or remove that folder yourself.")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / MARKER).write_text("made by tests/tools/build_site.py (make site): rebuilt from scratch on each run\n",
+                              encoding="utf-8")
 
 
 def title(nb):
@@ -118,10 +147,8 @@ Each plays from its one HTML file, with no server.</p>
 
 def build_site(out, build, execute=True):
     notebooks = course_notebooks()
+    clear_site_folder(out)                  # first: a refused --out costs nothing
     animations = ensure_animations(build, execute)
-    if out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True)
     import jupyter_server_mathjax
     shutil.copytree(Path(jupyter_server_mathjax.__file__).parent / "static", out / "mathjax")
     items, frames = [], []
@@ -147,6 +174,7 @@ def main(argv=None):
     parser.add_argument("--build", type=Path, default=BUILD, help="where the animations are")
     parser.add_argument("--no-execute", action="store_true", help="never run a notebook to make an animation")
     args = parser.parse_args(argv)
+    course.set_run_environment()        # a notebook run for an animation writes under build/run-home/
     index = build_site(args.out, args.build, execute=not args.no_execute)
     print(f"site: {len(course_notebooks())} notebooks -> {index}")
 

@@ -8,15 +8,14 @@ runs 06 and 07 before the browser tests, which then find the files fresh and run
 """
 
 import sys
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
-NOTEBOOKS = REPO / "notebooks"
-BUILD = REPO / "build"
+from course import BUILD, NOTEBOOKS, REPO
+
 HELPER = REPO / "hexleg_utils.py"
 EXPORTS = {   # the file in build/ -> the notebook that writes it
     "leg-step.html": "06-meshcat-animation.ipynb",
     "hexapod-tripod.html": "07-hexapod-tripod-gait.ipynb",
+    "leg-dynamics.html": "08-leg-dynamics.ipynb",
 }
 
 
