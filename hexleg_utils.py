@@ -1054,7 +1054,7 @@ def simulate(q0, qd0, t, command, *, foot_force=None, table=LEG, solids=None):
                   (len(t) - 1, 3), "N")
     f, jac, out = _numeric_dynamics(table, _solids(table, solids, "simulate")), _numeric_chain(table)[2], [x]
 
-    def rate(x, tau, force):                                                 # (qd, qdd); J_v in m/rad
+    def rate(x, tau, force):                                  # (qd, qdd); jac's J_v in mm/rad, times MM_TO_M
         e = np.array(f(*x), dtype=float)
         tau = tau + np.array(jac(*x[:n])).reshape(6, n)[:3].T @ force * MM_TO_M if force.any() else tau
         qdd = np.linalg.solve(e[:n * n].reshape(n, n), tau - e[n * n:-n].reshape(n, n) @ x[n:] - e[-n:])

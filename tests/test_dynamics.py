@@ -20,7 +20,23 @@ from test_export import run_octave
 NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "08-leg-dynamics.ipynb"
 G_ACC = 9.81                                        # m/s^2, pinocchio_model's gravity along -z0
 W_SHARE = hu.HEXAPOD_BODY_KG * G_ACC / 3            # N, a stance foot's share of the body (notebooks 04, 07)
-LEGS_SEEN = 1400      # leg-coloured pixels of build/leg-dynamics.html at 640 x 400 (seen: 1387)
+
+
+def legs_expected():
+    """Leg-coloured pixels the two legs of build/leg-dynamics.html should give at 640 x 400, scaled from
+    test_browser's one leg at notebook 06's camera (about 2700 px; eye (365, -270, 70) mm, target (95, 0, -40) mm,
+    397 mm apart, zoom 1.8): a leg's projected area goes as (zoom / distance)^2. Notebook 08 looks from
+    (440, -380, 120) mm with zoom 1.2 at two legs mounted at y = +-130 mm, their feet near (100, y, -50) mm:
+    about 1380 in all (seen: 1387), the far leg 470 of it, the near one 910."""
+    eye_06, target_06 = np.array([365.0, -270.0, 70.0]), np.array([95.0, 0.0, -40.0])    # mm
+    per_leg_at_unit_distance = 2700.0 * (1.2 / 1.8) ** 2 * np.sum((eye_06 - target_06) ** 2)   # px mm^2
+    eye = np.array([440.0, -380.0, 120.0])                                                 # mm
+    return sum(per_leg_at_unit_distance / np.sum((eye - [100.0, y, -50.0]) ** 2) for y in (130.0, -130.0))
+
+
+# Half the expected count: a margin of 2 for the estimate (a leg's pose and outline change its area), and still
+# well above an empty scene (under 100 leg-coloured pixels, test_browser; under 200 asserted below).
+LEGS_DRAWN = legs_expected() / 2
 
 
 def random_leg(rng):
@@ -208,7 +224,11 @@ def test_servo_torque_never_exceeds_its_torque_speed_envelope():
         lo, hi = -hu.SERVO_TORQUE_NM * np.clip(1 + speed, 0, 1), hu.SERVO_TORQUE_NM * np.clip(1 - speed, 0, 1)
         assert np.all(tau >= lo - 1e-15) and np.all(tau <= hi + 1e-15)
         assert np.any(np.isclose(tau, lo, rtol=0, atol=1e-12) | np.isclose(tau, hi, rtol=0, atol=1e-12))
-        assert np.abs(tau).max() <= hu.SERVO_TORQUE_NM
+        # and the speed part of the envelope acts: some tick sits on a limit below the stall torque (with the
+        # speed clip removed from hu.simulate this fails, while the stall clip alone keeps the two lines above)
+        on_speed_limit = (np.isclose(tau, lo, rtol=0, atol=1e-12) & (lo > -hu.SERVO_TORQUE_NM + 1e-9)) | \
+                         (np.isclose(tau, hi, rtol=0, atol=1e-12) & (hi < hu.SERVO_TORQUE_NM - 1e-9))
+        assert on_speed_limit.any()
 
 
 def test_simulator_agrees_with_pinocchio_aba_loop():
@@ -279,14 +299,14 @@ def test_a_diverging_simulation_is_refused_not_returned_as_nan():
 def test_exported_dynamics_scene_draws_both_legs_and_plays_with_no_network(browser, empty_scene):
     """build/leg-dynamics.html (notebook 08, run first if stale): the planned and the simulated leg drawn, the
     animation advancing, no network request. Leg-coloured pixels at 640 x 400: the two legs at notebook 08's
-    camera give about LEGS_SEEN (seen: 1387); half of that is the threshold; a scene without the legs looks like
-    conftest's empty scene (seen: 82). Seen to fail: with a wider camera (eye at 520, -420, 260 mm) the legs gave
+    camera give about legs_expected() (1380, seen: 1387); half of that is the threshold; a scene without the legs
+    looks like conftest's empty scene (seen: 82). Seen to fail: with a wider camera (eye at 520, -420, 260 mm) the legs gave
     584 pixels, under the threshold then in force (1500)."""
     from browser_support import changed_fraction, leg_coloured, play_scene
     from notebook_exports import exported_scene
-    first, later, seen = play_scene(browser, exported_scene("leg-dynamics.html"), drawn=LEGS_SEEN // 2, moved=0.005,
+    first, later, seen = play_scene(browser, exported_scene("leg-dynamics.html"), drawn=LEGS_DRAWN, moved=0.005,
                                     name="leg-dynamics")
     assert seen.errors == [] and seen.outside("file://", "data:", "blob:") == []
-    assert leg_coloured(empty_scene) < 200 and leg_coloured(first) > LEGS_SEEN // 2
+    assert leg_coloured(empty_scene) < 200 and leg_coloured(first) > LEGS_DRAWN
     assert changed_fraction(first, empty_scene) > 0.10 and changed_fraction(first, later) > 0.005
 
