@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-from-environment.txt
+TEST_STAMP := $(VENV)/.installed-from-tests-requirements.txt
 PURELIB = $(shell $(BIN)/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
 # Deterministic notebook outputs (sympy orders some terms by hash).
 export PYTHONHASHSEED := 0
@@ -15,32 +16,55 @@ NB ?= $(NOTEBOOKS)
 FORCE ?=
 PYTEST_ARGS ?=
 
-.PHONY: venv lab test bench notebooks site clean
+.PHONY: venv test-venv lab test bench notebooks site clean
 
-# The venv is rebuilt only when environment.txt changes; the .pth line makes
-# `import hexleg_utils` work from any notebook, kernel or test run in this venv.
+# Two pinned files, one venv: environment.txt is what a student needs (`make lab`); tests/requirements.txt
+# adds what only the tests and `make site` use (pytest, nbval, Playwright, Jupyter Book, repo2docker).
+# Each is installed again only when it changes; the .pth line makes `import hexleg_utils` work from any
+# notebook, kernel or test run in this venv.
 $(STAMP): environment.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet -r environment.txt
 	touch $(STAMP)
 
+$(TEST_STAMP): $(STAMP) tests/requirements.txt
+	$(BIN)/python -m pip install --quiet -r environment.txt -r tests/requirements.txt
+	touch $(TEST_STAMP)
+
 venv: $(STAMP)
 	@echo "$(CURDIR)" > "$(PURELIB)/hexleg.pth"
 
+test-venv: venv $(TEST_STAMP)
+
 # JupyterLab refuses to run as root unless told to (containers, CI machines).
 ALLOW_ROOT = $(if $(filter 0,$(shell id -u)),--allow-root)
+# A quiet start: no news or update check, no PyPI extension manager, no search for language servers (npm), and
+# kernels whose TCP sockets are encrypted (CurveZMQ): ipykernel warns at every kernel start when they are not.
+LAB_QUIET = --LabApp.news_url=None \
+  --LabApp.check_for_updates_class=jupyterlab.handlers.announcements.NeverCheckForUpdate \
+  --LabApp.extension_manager=readonly --LanguageServerManager.autodetect=False --KernelManager.transport_encryption=auto
+LAB_ARGS ?=
+# ... and no "Would you like to receive official Jupyter news?" toast: its plugin disabled in the venv
+LAB_PAGE_CONFIG := $(VENV)/etc/jupyter/labconfig/page_config.json
 
-lab: venv
-	$(BIN)/jupyter lab --notebook-dir=notebooks --ServerApp.ip=127.0.0.1 $(ALLOW_ROOT)
+$(LAB_PAGE_CONFIG): $(STAMP)
+	$(BIN)/jupyter labextension disable --level=sys_prefix "@jupyterlab/apputils-extension:announcements"
+	touch $@
+
+# JupyterLab opens the student's working copies in .mywork/notebooks/ (made or brought up to date first,
+# tests/tools/workspace.py), never the course's own files, so `git pull` always brings the next version.
+lab: venv $(LAB_PAGE_CONFIG)
+	$(BIN)/python tests/tools/workspace.py --trust
+	$(BIN)/jupyter lab --notebook-dir=.mywork/notebooks --ServerApp.ip=127.0.0.1 $(ALLOW_ROOT) $(LAB_QUIET) $(LAB_ARGS)
 
 # notebooks before tests: nbval runs 06 and 07, which write build/*.html, before the browser tests open those files.
 # nbval's options (current env, tests/sanitize.cfg, cell timeout) and the choice of notebooks are in
 # notebooks/conftest.py, so a plain `pytest --nbval ...` runs them the same way.
-test: venv
+test: test-venv
 	$(BIN)/python -m pytest -p no:cacheprovider -rs --doctest-modules --nbval \
 	  hexleg_utils.py notebooks tests $(PYTEST_ARGS)
 
-bench: venv
+bench: test-venv
 	$(BIN)/python tests/tools/bench.py
 
 # Re-run course notebooks top to bottom in a fresh kernel and store their outputs (what nbval compares
@@ -53,7 +77,7 @@ notebooks: venv
 # The course as a static website in build/site/: every course notebook as HTML with its committed
 # outputs, an index in course order, the 3D animations (made by running 06/07 when missing or stale).
 # It deletes and rebuilds only a site folder it made itself (tests/tools/build_site.py).
-site: venv
+site: test-venv
 	$(BIN)/python tests/tools/build_site.py
 
 clean:

@@ -2,7 +2,7 @@
 helper function) use. The teaching happens in the notebooks; each docstring ends with the one that derives it.
 
 Units: mm and rad, as in the seed; Pinocchio, URDF and Meshcat work in metres, converted at those
-boundaries only, through ``MM_TO_M``. Standard DH (Spong): A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
+boundaries only, through ``MM_TO_M``. Standard DH (Spong) unless a DHTable says "modified": A_i = Rz Tz Tx Rx.
 Sections in derivation order: DH, symbolic, export, numeric, IK, plots, Pinocchio, motion, dynamics, viewer,
 hexapod.
 """
@@ -22,7 +22,7 @@ import sys
 import threading
 import time
 import types
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, make_dataclass, replace
 from fractions import Fraction
 
 import numpy as np
@@ -30,7 +30,7 @@ import sympy as sp
 from sympy.simplify.fu import TR10i
 
 __all__ = [
-    "MM_TO_M", "DHTable", "LEG",
+    "MM_TO_M", "DHTable", "LEG", "use_leg",
     "exact_angle", "dh_transform", "trig_simplify", "dh_symbols", "symbolic_transforms", "symbolic_jacobian",
     "latex_code", "numpy_code", "matlab_code", "matlab_function_block",
     "frames", "fk", "jacobian", "reach_range", "ik",
@@ -38,11 +38,11 @@ __all__ = [
     "LinkSolid", "LINK_SOLIDS", "JOINT_SOLID", "FOOT_SOLID", "link_solids", "pinocchio_model", "to_urdf",
     "JOINT_LIMITS", "SERVO_TORQUE_NM", "SERVO_SPEED_RAD_S", "STANCE_FOOT", "STEP",
     "dls_damping", "joint_rates", "resolved_rate", "step_path", "leg_step",
-    "symbolic_dynamics", "dynamics", "simulate",
+    "symbolic_dynamics", "dynamics", "servo_limits", "simulate",
     "start_viewer", "viewer_running", "stop_viewer", "leg_solid_poses", "add_leg",
     "add_ground", "add_path", "frame_camera", "animate", "export_html",
     "HEXAPOD_LEG_NAMES", "HEXAPOD_TRIPODS", "HEXAPOD_BODY_MM", "HEXAPOD_BODY_KG", "HEXAPOD_HIPS",
-    "hexapod_mounts", "body_pose", "TripodGait", "hexapod_feet", "tripod_gait", "add_hexapod", "animate_hexapod",
+    "hexapod_mounts", "body_pose", "TripodGait", "hexapod_feet", "tripod_gait", "add_hexapod",
 ]
 
 MM_TO_M = 1e-3  # the one conversion factor: helper (mm) -> Pinocchio / URDF / Meshcat (m)
@@ -109,9 +109,12 @@ def _check_table(table, where, n=None, closed_form=False):
         got = f"{table.n} joints" if ok else _given(table)
         raise (ValueError if ok else _WrongType)(f"{where}: table must be a {f'{n}-joint ' if n else ''}DHTable "
                                                  f"(such as hu.LEG); got {got}")
-    if closed_form and not _closed_form(table):
-        raise ValueError(f"{where}: the closed form is for a 3-joint leg with alpha = (-pi/2, 0, 0), d2 = d3 = 0 "
-                         f"(d1 free) and a2 > 0, a3 > 0 (it divides by a2 a3); got {table!r}")
+    if where in ("symbolic_dynamics", "dynamics", "simulate") and (table.convention != "standard" or any(table.offset)):
+        raise ValueError(f"{where}: the dynamics need a standard table without joint offsets; got {table!r}")
+    if closed_form and _ik_geometry(table)[0]:
+        raise ValueError(f"{where}: the closed form needs the seed's geometry: {'; '.join(_ik_geometry(table)[0])}; "
+                         f"got {table!r}. Solve this leg numerically (Newton or damped least squares on hu.fk and "
+                         f"hu.jacobian, notebook 11)")
     return table
 
 def _check_choice(where, name, value, allowed):
@@ -134,33 +137,51 @@ def _frozen(x, dtype=None):
 
 # --------------------------------------------------------------------------- DH
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class DHTable:
-    """A standard (Spong) DH table of an n-joint revolute chain (theta_i = q_i, so q is not in it).
+    """A DH table of an n-joint revolute chain, mm and rad; theta_i = q_i + offset_i (q is not in it).
 
-    a (n,) mm >= 0 along x_i; alpha (n,) rad in [-pi, pi] about x_i; d (n,) mm along z_{i-1} (zeros if
-    omitted); |a|, |d| <= 1e6 mm, 1 <= n <= 100. A ValueError names the rows that break a rule. Notebook 01.
+    "standard" (Spong, the default): row i is (a_i, alpha_i, d_i), A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i), the
+    foot is o_n. "modified" (Craig): row i is (a_{i-1}, alpha_{i-1}, d_i), A_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i)
+    Tz(d_i), and tool = (a_n mm, alpha_n rad) takes frame n to the foot, Tx(a_n) Rx(alpha_n). a, d signed, |.| <= 1e6
+    mm; alpha, offset in [-pi, pi]; d, offset zeros if omitted; 1 <= n <= 100. A ValueError names the row. Notebook 01.
+
+    >>> DHTable(a=(0, 50, 100), alpha=(0, -math.pi / 2, 0), convention="modified", tool=(100, 0)).n
+    3
     """
 
     a: tuple
     alpha: tuple
     d: tuple = field(default=None)
+    offset: tuple = field(default=None)
+    convention: str = "standard"
+    tool: tuple = (0.0, 0.0)
 
     def __post_init__(self):
-        a, alpha = (_as_array("DHTable", k, getattr(self, k), ("n",), u) for k, u in (("a", "mm"), ("alpha", "rad")))
-        d = np.zeros(len(a)) if self.d is None else _as_array("DHTable", "d", self.d, ("n",), "mm")
-        if not (len(a) == len(alpha) == len(d) and 1 <= len(a) <= _MAX_JOINTS):
-            raise ValueError(f"DHTable: a, alpha and d must have equal lengths, at least one joint and at most "
-                             f"{_MAX_JOINTS}; got {len(a)}, {len(alpha)} and {len(d)} rows")
-        if np.any(a < 0):
-            neg = (np.flatnonzero(a < 0) + 1).tolist()
-            raise ValueError(f"DHTable.a is a distance (mm) and must be >= 0; rows {neg} (1-based) are negative: "
-                             f"{a[a < 0].tolist()} (flip the sign of the next x axis instead)")
-        if np.any(np.abs(alpha) > math.pi + 1e-12):
-            wide = (np.flatnonzero(np.abs(alpha) > math.pi + 1e-12) + 1).tolist()
-            raise ValueError(f"DHTable.alpha must lie in [-pi, pi] rad; rows {wide} (1-based) are outside")
-        for name, value in (("a", a), ("alpha", alpha), ("d", d)):
-            object.__setattr__(self, name, tuple(value.tolist()))
+        _check_choice("DHTable", "convention", self.convention, ("standard", "modified"))
+        n = len(_as_array("DHTable", "a", self.a, ("n",), "mm", limit=None))
+        for k, angle in (("a", False), ("alpha", True), ("d", False), ("offset", True)):
+            v = getattr(self, k)
+            v = _as_array("DHTable", k, np.zeros(n) if v is None else v, ("n",), limit=None)
+            if not (len(v) == n and 1 <= n <= _MAX_JOINTS):
+                raise ValueError(f"DHTable: a, alpha, d and offset must have equal lengths, at least one joint and at "
+                                 f"most {_MAX_JOINTS}; got {n} rows of a and {len(v)} of {k}")
+            bad = np.flatnonzero(~(np.abs(v) <= (math.pi + 1e-12 if angle else _MAX)))   # ~(<=): NaN is bad too
+            if bad.size:
+                raise ValueError(f"DHTable: {k} must be finite and " + ("in [-pi, pi] rad" if angle else f"|{k}| <= "
+                                 f"{_MAX:g} mm") + f"; row {bad[0] + 1} has {k} = {float(v[bad[0]])!r}")
+            object.__setattr__(self, k, tuple(v.tolist()))
+        tool = _as_array("DHTable", "tool (a_n mm, alpha_n rad)", self.tool, (2,), limit=None).tolist()
+        object.__setattr__(self, "tool", (_real("DHTable", "tool a_n (mm)", tool[0]),
+                                          _real("DHTable", "tool alpha_n (rad)", tool[1], -math.pi, math.pi)))
+        if self.convention == "standard" and self.tool != (0.0, 0.0):
+            raise ValueError(f"DHTable: tool is for the modified convention (a standard table's last row ends at the "
+                             f"foot); got tool = {self.tool}")
+
+    def __repr__(self):   # the fields that are not their defaults: the seed's table reads as it was written
+        return f"DHTable(a={self.a!r}, alpha={self.alpha!r}, d={self.d!r}" + "".join(
+            f", {k}={getattr(self, k)!r}" for k in ("offset", "convention", "tool")
+            if getattr(self, k) not in ((0.0,) * self.n, "standard", (0.0, 0.0))) + ")"
 
     @property
     def n(self):
@@ -168,7 +189,7 @@ class DHTable:
         return len(self.a)
 
     def rows(self):
-        """The table as rows (i, a_i mm, alpha_i rad, d_i mm), i from 1, for printing.
+        """The table as rows (i, a mm, alpha rad, d mm), i from 1 (modified: a, alpha are a_{i-1}, alpha_{i-1}).
 
         >>> LEG.rows()[0]
         (1, 50.0, -1.5707963267948966, 0.0)
@@ -177,6 +198,25 @@ class DHTable:
 
 LEG = DHTable(a=(50.0, 100.0, 100.0), alpha=(-math.pi / 2, 0.0, 0.0), d=(0.0, 0.0, 0.0))
 """The seed's leg (report, Table 1): coxa a1 = 50 mm, femur a2 = 100 mm, tibia a3 = 100 mm."""
+
+def use_leg(table=None):
+    """The leg a course notebook runs for, from its parameters cell: LEG for None, else a DHTable or its keywords (a
+    dict, as papermill passes them). In IPython it defines the cell magic ``%%seed_leg``: a cell about the seed's own
+    numbers, run for LEG only (for another leg it says it was skipped). Notebooks 01-05, README "Your own leg".
+
+    >>> use_leg() is LEG, use_leg({"a": (50, 100, 100), "alpha": (-math.pi / 2, 0, 0)}) == LEG
+    (True, True)
+    """
+    if isinstance(table, dict) and not {"a", "alpha"} <= set(table) <= {"a", "alpha", "d", "offset", "convention",
+                                                                        "tool"}:
+        raise ValueError(f"use_leg: table's keys must be DHTable's (a and alpha, and d, offset, convention, tool); "
+                         f"got {sorted(map(str, table))}")
+    leg = LEG if table is None else DHTable(**table) if isinstance(table, dict) else _check_table(table, "use_leg")
+    ip = sys.modules["IPython"].get_ipython() if "IPython" in sys.modules else None
+    if ip is not None:   # the cell runs as a cell of its own: its output and errors are the notebook's
+        ip.register_magic_function(lambda line, cell: ip.run_cell(cell).raise_error() if leg == LEG else print(
+            "(a cell about the seed's leg: skipped for this leg)"), "cell", "seed_leg")
+    return leg
 
 # --------------------------------------------------------------------- symbolic
 
@@ -206,10 +246,8 @@ def dh_transform(theta, d, a, alpha):
     return sp.Matrix([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0, sa, ca, d], [0, 0, 0, 1]])
 
 def trig_simplify(expr):
-    """Simplify a DH-chain expression or Matrix to the compact form a student writes, fast.
-
-    Expand; sin^2 -> 1 - cos^2; Fu's TR10i (cos a cos b - sin a sin b -> cos(a + b)); factor.
-    Notebook 02.
+    """Simplify a DH-chain expression or Matrix, fast: expand; sin^2 -> 1 - cos^2; Fu's TR10i (cos a cos b -
+    sin a sin b -> cos(a + b)); factor. Notebook 02.
 
     >>> trig_simplify(sp.cos(sp.Symbol('q'))**2 + sp.sin(sp.Symbol('q'))**2)
     1
@@ -219,9 +257,7 @@ def trig_simplify(expr):
     _real("trig_simplify", "expr", expr, symbolic=True)
     expr = sp.expand(expr)
     pyth = {p: 1 - sp.cos(p.base.args[0]) ** 2 for p in expr.atoms(sp.Pow) if p.exp == 2 and isinstance(p.base, sp.sin)}
-    if pyth:
-        expr = sp.expand(expr.xreplace(pyth))
-    return sp.factor_terms(TR10i(expr))
+    return sp.factor_terms(TR10i(sp.expand(expr.xreplace(pyth)) if pyth else expr))
 
 def dh_symbols(n):
     """The real symbols (q, a, d) of an n-joint chain (1 <= n <= 100): q1..qn (rad), a1..an, d1..dn (mm). Notebook 01.
@@ -232,25 +268,35 @@ def dh_symbols(n):
     n = _real("dh_symbols", "n (joints)", n, 1, _MAX_JOINTS, integer=True)
     return tuple(sp.symbols(f"{x}1:{n + 1}", real=True) for x in "qad")
 
+def _lengths(table, symbolic):
+    """{name: (symbol, mm)} of the non-zero lengths: a_i, d_i (modified: a_0..a_{n-1}, the tool's a_n), and the
+    rows' (a, d) and the tool's a, as those symbols (``symbolic``) or exact numbers; a zero length is 0."""
+    k = table.convention == "modified"
+    named = [(f"a{i + 1 - k}", v) for i, v in enumerate(table.a + table.tool[:k])] + [(f"d{i + 1}", v) for i, v in
+                                                                                        enumerate(table.d)]
+    values = {name: (sp.Symbol(name, real=True), v) for name, v in named if v != 0}
+    x = [0 if v == 0 else values[name][0] if symbolic else sp.nsimplify(v) for name, v in named]
+    return values, x[:table.n], x[table.n + k:], x[table.n] if k else 0
+
 @functools.lru_cache(maxsize=None)
 def _symbolic_chain(table, symbolic_lengths, simplify=True):
-    q, a_sym, d_sym = dh_symbols(table.n)
-    tidy = trig_simplify if simplify else (lambda M: M)
-    T, Ts = sp.eye(4), []
-    for i in range(table.n):
-        a_i = a_sym[i] if symbolic_lengths else sp.nsimplify(table.a[i])
-        d_i = 0 if table.d[i] == 0 else d_sym[i] if symbolic_lengths else sp.nsimplify(table.d[i])
-        T = tidy(T * dh_transform(q[i], d_i, a_i, exact_angle(table.alpha[i])))
-        Ts.append(T)
-    z = [sp.Matrix([0, 0, 1])] + [T[:3, 2] for T in Ts]
-    o = [sp.zeros(3, 1)] + [T[:3, 3] for T in Ts]
-    cols = [sp.Matrix.vstack(z[i].cross(o[-1] - o[i]), z[i]) for i in range(table.n)]
-    return tuple(Ts), tidy(sp.Matrix.hstack(*cols))
+    """([T_1^0 .. T_n^0] (+ the foot's pose if modified), the 6 x n Jacobian), sympy; A_i = Rz Tz Tx Rx (standard),
+    Rx(alpha_{i-1}) Tx(a_{i-1}) Rz Tz (modified)."""
+    q, (_, a, d, tool_a) = dh_symbols(table.n)[0], _lengths(table, symbolic_lengths)
+    tidy, Ts, axes, mod = trig_simplify if simplify else (lambda M: M), [sp.eye(4)], [], table.convention == "modified"
+    for i, alpha in enumerate(map(exact_angle, table.alpha)):
+        theta = q[i] + exact_angle(table.offset[i])
+        Ts.append(tidy(Ts[-1] * (dh_transform(0, 0, a[i], alpha) * dh_transform(theta, d[i], 0, 0) if mod
+                                 else dh_transform(theta, d[i], a[i], alpha))))
+        axes.append(Ts[-1 - (not mod)])   # joint i turns about z at o of frame i-1 (Craig: frame i)
+    if mod:
+        Ts.append(tidy(Ts[-1] * dh_transform(0, 0, tool_a, exact_angle(table.tool[1]))))
+    cols = [sp.Matrix.vstack(T[:3, 2].cross(Ts[-1][:3, 3] - T[:3, 3]), T[:3, 2]) for T in axes]
+    return tuple(Ts[1:]), tidy(sp.Matrix.hstack(*cols))
 
 def symbolic_transforms(table=LEG):
-    """[T_1^0, ..., T_n^0], 4x4 sympy in q1..qn (rad), a1..an (mm) and the non-zero d_i; exact twists.
-
-    Notebook 02.
+    """[T_1^0, ..., T_n^0], 4x4 sympy in q1..qn (rad) and the non-zero lengths a_i, d_i (mm); exact twists and
+    offsets. A modified table adds the foot's pose T_n^0 Tx(a_n) Rx(alpha_n) as an (n+1)-th. Notebook 02.
 
     >>> symbolic_transforms()[0][:3, 3].T
     Matrix([[a1*cos(q1), a1*sin(q1), 0]])
@@ -258,9 +304,8 @@ def symbolic_transforms(table=LEG):
     return [T.copy() for T in _symbolic_chain(_check_table(table, "symbolic_transforms"), True)[0]]   # cache intact
 
 def symbolic_jacobian(table=LEG):
-    """The 6 x n geometric Jacobian [J_v; J_omega] of the foot in frame 0, sympy; mm/rad over 1.
-
-    Column i is [z_{i-1} x (o_n - o_{i-1}); z_{i-1}]. Notebook 03.
+    """The 6 x n geometric Jacobian [J_v; J_omega] of the foot in frame 0, sympy, mm/rad over 1: column i is
+    [z x (o_foot - o); z] for joint i's axis z through o (z_{i-1}, o_{i-1}; Craig's z_i, o_i). Notebook 03.
 
     >>> symbolic_jacobian()[:, 0].T
     Matrix([[-(a1 + a2*cos(q2) + a3*cos(q2 + q3))*sin(q1), (a1 + a2*cos(q2) + a3*cos(q2 + q3))*cos(q1), 0, 0, 0, 1]])
@@ -271,10 +316,7 @@ def symbolic_jacobian(table=LEG):
 
 def _table_values(table):
     """{a_i / d_i symbol: its value in mm} for the symbols ``symbolic_transforms`` uses."""
-    _, a_sym, d_sym = dh_symbols(table.n)
-    values = dict(zip(a_sym, table.a))
-    values.update({d_sym[i]: table.d[i] for i in range(table.n) if table.d[i] != 0})
-    return values
+    return dict(_lengths(table, True)[0].values())
 
 def _number(value):
     """A float as the shortest text that reads back exactly: 50.0 -> '50', 0.1 -> '0.1'."""
@@ -298,9 +340,8 @@ def latex_code(matrix, name):
     return f"{name} = {sp.latex(matrix)}"
 
 def numpy_code(matrix, name, table=LEG):
-    """Python source of ``def name(q1, ..., qn, a1=...)`` returning the matrix as an array. Notebook 03.
-
-    Scalar angles (rad); lengths (mm) default to the table's; needs ``import numpy as np``.
+    """Python source of ``def name(q1, ..., qn, a1=...)`` returning the matrix as an array: scalar angles (rad),
+    lengths (mm) defaulting to the table's; needs ``import numpy as np``. Notebook 03.
 
     >>> print(numpy_code(sp.Matrix([[sp.Symbol('a1', real=True)]]), 'f', DHTable(a=(50,), alpha=(0,))))
     def f(q1, a1=50):
@@ -318,8 +359,7 @@ def numpy_code(matrix, name, table=LEG):
                          f"joint angles {[str(s) for s in q]} nor lengths of the table {[str(s) for s in values]}")
     lengths = [(s, v) for s, v in values.items() if s in matrix.free_symbols]
     args = [str(s) for s in q] + [f"{s}={_number(v)}" for s, v in lengths]
-    printer = NumPyPrinter()
-    rows = ["        [" + ", ".join(printer.doprint(e) for e in matrix.row(i)) + "]," for i in range(matrix.rows)]
+    rows = ["        [" + ", ".join(map(NumPyPrinter().doprint, matrix.row(i))) + "]," for i in range(matrix.rows)]
     body = "\n".join(rows).replace("numpy.", "np.")
     return f"def {name}({', '.join(args)}):\n    return np.array([\n{body}\n    ])"
 
@@ -336,10 +376,8 @@ def matlab_code(matrix, name):
     return f"{name} = [" + (";\n" + indent).join(rows) + "];"
 
 def matlab_function_block(table=LEG):
-    """The seed's Simulink MATLAB Function block ``y = fcn(u)`` (its Algorithm 2), regenerated from sympy.
-
-    u = [q1 ... qn dx dy dz] (rad, mm/s in frame 0); y = pinv(jac) [dx; dy; dz; 0; 0; 0] (rad/s).
-    Runs in GNU Octave (tests/test_export.py). Notebook 03.
+    """The seed's Simulink MATLAB Function block ``y = fcn(u)`` (its Algorithm 2), regenerated from sympy: u = [q1 ..
+    qn dx dy dz] (rad, mm/s in frame 0), y = pinv(jac) [dx; dy; dz; 0; 0; 0] (rad/s). Octave runs it. Notebook 03.
 
     >>> print(matlab_function_block().splitlines()[-2])
     y = pinv(jac) * [dx; dy; dz; 0; 0; 0];
@@ -378,13 +416,16 @@ _TRIG = [{"sin": _half_angle_sin, "cos": _half_angle_cos}, "numpy"]
 
 @functools.lru_cache(maxsize=None)
 def _numeric_chain(table):
-    """lambdified (frames, foot, jacobian) of the symbolic chain with the table's numbers: each takes q1..qn
-    (floats or arrays), returns the flat list of entries. Only exact twists are simplified first (for random
-    twists it costs seconds and gains little)."""
-    exact = not any(isinstance(exact_angle(al), sp.Float) for al in table.alpha)
+    """lambdified (frames, foot, jacobian), each q1..qn (floats, arrays) -> the flat list of entries. Only exact
+    angles are simplified first (for random ones it costs seconds and gains little)."""
+    exact = not any(isinstance(exact_angle(x), sp.Float) for x in table.alpha + table.offset + table.tool[1:])
     Ts, J = _symbolic_chain(table, False, simplify=exact)
     entries = ([e for T in Ts for e in T[:3, :]], list(Ts[-1][:3, 3]), list(J))   # frames, foot, jacobian
     return tuple(sp.lambdify(dh_symbols(table.n)[0], e, modules=_TRIG, cse=True) for e in entries)
+
+def _n_frames(table):
+    """Frames 0..n, and the foot's for a modified table (its frame n sits on joint n)."""
+    return table.n + 1 + (table.convention == "modified")
 
 def _check_q(q, table, where, name="q", lead=(...,)):
     """q (*lead, n) rad as a float array: finite, |q| <= 1e6 rad (so tan(q / 2) stays finite)."""
@@ -393,7 +434,7 @@ def _check_q(q, table, where, name="q", lead=(...,)):
 def _evaluate(where, which, q, table):
     """Lambdified chain function ``which`` (0 frames, 1 foot, 2 jacobian) at q (..., n) rad: (..., *shape)."""
     q = _check_q(q, _check_table(table, where), where)
-    f, shape = _numeric_chain(table)[which], ((table.n, 3, 4), (3,), (6, table.n))[which]
+    f, shape = _numeric_chain(table)[which], ((_n_frames(table) - 1, 3, 4), (3,), (6, table.n))[which]
     columns = np.ascontiguousarray(q.reshape(-1, table.n).T)   # contiguous rows: faster ufuncs
     out = np.empty((math.prod(shape), columns.shape[1]))
     for k, entry in enumerate(f(*columns)):
@@ -402,13 +443,14 @@ def _evaluate(where, which, q, table):
     return np.moveaxis(out.reshape(shape + q.shape[:-1]), tuple(range(len(shape))), tuple(range(-len(shape), 0)))
 
 def frames(q, table=LEG):
-    """Poses of frames 0..n in frame 0, (..., n + 1, 4, 4), mm, at q (..., n) rad. Notebook 01.
+    """Poses of frames 0..n in frame 0, (..., n + 1, 4, 4), mm, at q (..., n) rad; a modified table adds the
+    foot's (..., n + 2, 4, 4): the last is always the foot's. Notebook 01.
 
     >>> frames([0, 0, 0])[-1, :3, 3] + 0.0  # + 0.0 turns -0. into 0.
     array([250.,   0.,   0.])
     """
     top = _evaluate("frames", 0, q, table)
-    out = np.broadcast_to(np.eye(4), top.shape[:-3] + (table.n + 1, 4, 4)).copy()
+    out = np.broadcast_to(np.eye(4), top.shape[:-3] + (_n_frames(table), 4, 4)).copy()
     out[..., 1:, :3, :] = top
     return out
 
@@ -432,24 +474,35 @@ def jacobian(q, table=LEG):
 
 # --------------------------------------------------------------------------- IK
 
+def _ik_geometry(table):
+    """([conditions of ``ik``'s closed form the table breaks], its standard lengths (a1, a2, a3), sin alpha1, d1)."""
+    k = table.convention == "modified"                     # Craig's rows hold a_{i-1}, alpha_{i-1}; the tool a_n
+    a, alpha = (table.a + table.tool[:k])[k:], (table.alpha + table.tool[1:1 + k])[k:]
+    need = [("3 joints", table.n == 3),
+            ("a0 = alpha0 = 0 (frame 0 on joint 1)", not (k and any(table.a[:1] + table.alpha[:1])))]
+    if table.n == 3:
+        need += [("alpha1 = -pi/2 or pi/2", abs(abs(alpha[0]) - math.pi / 2) < 1e-12), ("alpha2 = 0", alpha[1] == 0),
+                 ("d2 = d3 = 0", table.d[1] == table.d[2] == 0),
+                 ("a2 != 0, a3 != 0 (it divides by a2 a3)", a[1] * a[2] != 0)]
+    return [rule for rule, ok in need if not ok], a, math.sin(alpha[0]), table.d[0]
+
 def _closed_form(table):
-    """True for the tables ``ik`` solves: 3 joints, alpha = (-pi/2, 0, 0), d2 = d3 = 0, a2, a3 > 0 (any a1, d1)."""
-    return (table.n == 3 and abs(table.alpha[0] + math.pi / 2) < 1e-12 and table.alpha[1] == table.alpha[2] == 0
-            and table.d[1] == table.d[2] == 0 and min(table.a[1:]) > 0)
+    """True for the tables ``ik`` solves: the seed's geometry, any signed lengths, offsets, d1 and convention."""
+    return not _ik_geometry(table)[0]
 
 def reach_range(table=LEG):
-    """(r_min, r_max) mm, the foot's distances from joint 2: |a2 - a3| and a2 + a3. Notebook 01.
+    """(r_min, r_max) mm, the foot's distances from joint 2: ||a2| - |a3|| and |a2| + |a3|. Notebook 01.
 
     >>> reach_range()
     (0.0, 200.0)
     """
-    _check_table(table, "reach_range", closed_form=True)
-    return abs(table.a[1] - table.a[2]), table.a[1] + table.a[2]
+    a2, a3 = map(abs, _ik_geometry(_check_table(table, "reach_range", closed_form=True))[1][1:])
+    return abs(a2 - a3), a2 + a3
 
 def _leg_plane(p, table):
     """Foot positions p (..., 3) mm, frame 0, seen from joint 2: r along the coxa, h downward, dist (mm)."""
     x, y, z = np.moveaxis(p, -1, 0)
-    r, h = np.hypot(x, y) - table.a[0], table.d[0] - z
+    r, h = np.hypot(x, y) - abs(_ik_geometry(table)[1][0]), table.d[0] - z
     return r, h, np.hypot(r, h)
 
 def _check_reach(p, table, where, subject):
@@ -466,9 +519,10 @@ def _check_reach(p, table, where, subject):
 def ik(p, table=LEG, knee="up"):
     """Closed-form IK: joint angles q (..., 3) rad that put the foot at p (..., 3) mm, frame 0.
 
-    knee "up" (q3 >= 0, the hexapod stance) or "down"; q1 = atan2(y, x), the coxa toward the foot
-    (the branch q1 + pi is not returned). A ValueError names a target out of reach or not finite, or a
-    table without the closed form (it needs a2, a3 > 0). Notebook 01 (the leg plane).
+    For the seed's geometry with any lengths (signed), joint offsets, d1 and convention. knee "up" (the knee above
+    the line from joint 2 to the foot, as in the hexapod's stance: q3 >= 0 for LEG) or "down"; joint 1 turns the
+    coxa toward the foot (the other branch is not returned). A ValueError names a target out of reach or not
+    finite, or the condition a table without the closed form breaks. Notebook 01 (the leg plane).
 
     >>> ik([150, 0, -100]).round(4)  # femur level, tibia straight down
     array([0.    , 0.    , 1.5708])
@@ -477,12 +531,12 @@ def ik(p, table=LEG, knee="up"):
     _check_choice("ik", "knee", knee, ("up", "down"))
     p = _as_array("ik", "p", p, (..., 3), "mm")
     _check_reach(p, table, "ik", lambda idx: f"target p[{idx}]" if idx else "target p")
-    _, a2, a3 = table.a
-    r, h, dist = _leg_plane(p, table)
+    _, (a1, a2, a3), sin_alpha1, _ = _ik_geometry(table)
+    s, (r, h, dist) = 1.0 if a1 >= 0 else -1.0, _leg_plane(p, table)    # s: the coxa's sign along x_1
     c3 = np.clip((dist ** 2 - a2 ** 2 - a3 ** 2) / (2 * a2 * a3), -1.0, 1.0)
-    q3 = np.arccos(c3) * (1.0 if knee == "up" else -1.0)
-    q2 = np.arctan2(h, r) - np.arctan2(a3 * np.sin(q3), a2 + a3 * np.cos(q3))
-    return np.stack([np.arctan2(p[..., 1], p[..., 0]), q2, q3], axis=-1)
+    q3 = np.arccos(c3) * np.sign(-s * sin_alpha1 * a2 * a3) * (1.0 if knee == "up" else -1.0)
+    q2 = np.arctan2(-sin_alpha1 * h, s * r) - np.arctan2(a3 * np.sin(q3), a2 + a3 * np.cos(q3))
+    return np.stack([np.arctan2(s * p[..., 1], s * p[..., 0]), q2, q3], axis=-1) - table.offset
 
 # ------------------------------------------------------------------------ plots
 
@@ -499,6 +553,10 @@ def draw_leg(ax, q, table=LEG, frames=True, triad_mm=30.0, color="C0"):
 
     Returns {"links": Line3D through o_0..o_n, "triads": per frame its (x, y, z) Line3Ds, "labels":
     per frame its Text}. Notebook 01.
+
+    >>> from matplotlib.figure import Figure
+    >>> len(draw_leg(leg_axes(Figure().add_subplot(projection="3d")), [0, 0, 0])["triads"])   # frames 0..3
+    4
     """
     _check_axes("draw_leg", ax)
     q = _check_q(q, _check_table(table, "draw_leg"), "draw_leg", lead=())
@@ -517,7 +575,7 @@ def draw_leg(ax, q, table=LEG, frames=True, triad_mm=30.0, color="C0"):
     return {"links": links, "triads": triads, "labels": labels}
 
 def leg_axes(ax, table=LEG, title=None):
-    """A 3D axes for the leg in frame 0: mm labels, equal aspect, a cube of half-width sum(a) + sum(|d|).
+    """A 3D axes for the leg in frame 0: mm labels, equal aspect, a cube of half-width sum(|a|) + sum(|d|).
 
     Notebook 01.
 
@@ -526,7 +584,7 @@ def leg_axes(ax, table=LEG, title=None):
     (np.float64(-250.0), np.float64(250.0))
     """
     _check_axes("leg_axes", ax)
-    half = float(sum(_check_table(table, "leg_axes").a) + sum(abs(d) for d in table.d))
+    half = float(sum(map(abs, _check_table(table, "leg_axes").a + table.d + table.tool[:1])))
     for axis in "xyz":
         getattr(ax, f"set_{axis}lim")(-half, half)
         getattr(ax, f"set_{axis}label")(f"{axis}0 (mm)")
@@ -537,8 +595,11 @@ def leg_axes(ax, table=LEG, title=None):
 
 def zoom_leg_axes(ax, points_mm, margin_mm=40.0):
     """Zoom a 3D axes onto points (..., 3) mm, frame 0: one cube around them plus margin_mm, equal aspect.
-
     Notebook 01.
+
+    >>> from matplotlib.figure import Figure
+    >>> zoom_leg_axes(Figure().add_subplot(projection="3d"), [[0, 0, 0], [100, 0, 0]]).get_xlim()
+    (np.float64(-40.0), np.float64(140.0))
     """
     _check_axes("zoom_leg_axes", ax)
     p = _as_array("zoom_leg_axes", "points_mm", points_mm, (..., 3), "mm")
@@ -559,7 +620,11 @@ def zoom_leg_axes(ax, points_mm, margin_mm=40.0):
 @dataclass(frozen=True)
 class LinkSolid:
     """The solid of a link, joint housing or foot, for Pinocchio, URDF and Meshcat: shape "tube", "cylinder"
-    or "sphere"; mm; length_mm None for a link tube (o_{i-1} to o_i); density_kg_m3 None: no mass. Notebook 04."""
+    or "sphere"; mm; length_mm None for a link tube (joint i to the next); density_kg_m3 None: no mass. Notebook 04.
+
+    >>> LINK_SOLIDS[0].name, LINK_SOLIDS[0].diameter_mm
+    ('coxa', 24.0)
+    """
 
     name: str
     shape: str
@@ -586,9 +651,10 @@ FOOT_SOLID = LinkSolid("foot", "sphere", 16.0, None, None, None, "rubber foot pa
 """The foot: a black sphere centred at o_n (the foot point); no mass."""
 
 def link_solids(table=LEG):
-    """The table's ``LinkSolid`` s: LINK_SOLIDS, or for n != 3 rows LINK_SOLIDS[i % 3] as "link1".."linkn".
+    """The table's ``LinkSolid`` s: LINK_SOLIDS, or for n != 3 rows LINK_SOLIDS[i % 3] as "link1".."linkn". Nb 04.
 
-    Notebook 04.
+    >>> [s.name for s in link_solids(DHTable(a=(1, 2), alpha=(0, 0)))]
+    ['link1', 'link2']
     """
     if _check_table(table, "link_solids").n == len(LINK_SOLIDS):
         return LINK_SOLIDS
@@ -601,23 +667,30 @@ def _solid_m(solid):
             None if solid.length_mm is None else solid.length_mm * MM_TO_M)
 
 @functools.lru_cache(maxsize=None)
-def _dh_row_m(table, i):
-    """Tz(d_i) Tx(a_i) Rx(alpha_i) = ``dh_transform(0, d_i, a_i, alpha_i)`` of row i (0-based), (4, 4), in m: DH
-    frame i in the body frame of joint i (the q-independent part of A_i). Cached (sympy is slow), so read-only."""
-    T = np.array(dh_transform(0, table.d[i], table.a[i], table.alpha[i]), dtype=float)
-    T[:3, 3] *= MM_TO_M
-    return _frozen(T)
+def _placements_m(table):
+    """(P, F), (4, 4) each, m, read-only: P[i] places joint i + 1 (0-based i; P[n]: the foot) in the body of joint i
+    (P[0] in frame 0), F[i] DH frame i + 1 in the body of joint i + 1. The body of joint i is frame i - 1 turned by
+    theta_i (standard), frame i (modified): A_i = before_i Rz(q_i) after_i, P[i] = after_{i-1} before_i."""
+    T = lambda theta, d, a, alpha: np.array(dh_transform(theta, d, a, alpha), dtype=float)   # noqa: E731
+    mod, rows = table.convention == "modified", list(zip(table.a, table.alpha, table.d, table.offset))
+    after = [np.eye(4) if mod else T(0, d, a, al) for a, al, d, _ in rows]
+    before = [T(0, 0, a, al) @ T(off, d, 0, 0) if mod else T(off, 0, 0, 0) for a, al, d, off in rows]
+    P = [x @ y for x, y in zip([np.eye(4)] + after, before + [T(0, 0, *table.tool)])]
+    for M in P + after:
+        M[:3, 3] *= MM_TO_M
+    return tuple(map(_frozen, P)), tuple(map(_frozen, after))
 
 def _link_geometry_m(table):
-    """Per link, in metres and in the body frame of joint i (frame i-1 turned by q_i about z_{i-1}):
-    (solid, length L, segment end (a_i, 0, d_i), mass kg, COM, 3x3 inertia at the COM kg*m^2)."""
+    """Per link, in metres and in the body frame of joint i: (solid, length L, segment end (the next joint's
+    origin, or the foot), mass kg, COM, 3x3 inertia at the COM kg*m^2)."""
     out = []
     for i, solid in enumerate(link_solids(table)):
-        end = _dh_row_m(table, i)[:3, 3]                     # (a_i, 0, d_i), m
-        length = math.hypot(end[0], end[2])
+        end = _placements_m(table)[0][i + 1][:3, 3]          # m, body frame of joint i + 1
+        length = float(np.linalg.norm(end))
         if length == 0.0:
-            raise ValueError(f"pinocchio_model / to_urdf: row {i + 1} has a = d = 0, so link {solid.name!r} (o_{i} to "
-                             f"o_{i + 1}) has no length for its tube; a Pinocchio/URDF leg needs hypot(a_i, d_i) > 0")
+            zero = f"a_{i + 1} = d_{i + 2} = 0" if table.convention == "modified" else f"row {i + 1} has a = d = 0"
+            raise ValueError(f"pinocchio_model / to_urdf: {zero}, so link {solid.name!r} has no length for its tube; a "
+                             f"Pinocchio/URDF leg needs one > 0")
         r_out, r_in, _ = _solid_m(solid)
         mass = solid.density_kg_m3 * math.pi * (r_out ** 2 - r_in ** 2) * length
         u = end / length                                     # tube axis, body frame
@@ -628,85 +701,74 @@ def _link_geometry_m(table):
     return out
 
 def pinocchio_model(table=LEG):
-    """The leg as a Pinocchio model in SI units (m, kg): ``(model, foot_frame_id)``, q the table's q.
+    """The leg as a Pinocchio model in SI units (m, kg): ``(model, foot_frame_id)``, q the table's q. Joint i turns
+    about its axis (z of the DH frame it turns, offset included) and carries its ``link_solids`` tube; frames "frame0"
+    .."framen" and "foot"; gravity -9.81 m/s^2 along z_0; limits JOINT_LIMITS, SERVO_*. mm -> m here. Notebook 04.
 
-    Joint i turns about its z at DH frame i-1 and carries its ``link_solids`` tube; frames "frame0"..
-    "framen" and "foot"; gravity -9.81 m/s^2 along z_0; limits JOINT_LIMITS, SERVO_TORQUE_NM,
-    SERVO_SPEED_RAD_S. mm -> m here only. Notebook 04.
+    >>> pinocchio_model()[0].nq
+    3
     """
     import pinocchio as pin
     links = _link_geometry_m(_check_table(table, "pinocchio_model"))
-    model = pin.Model()
+    model, joint, (P, F) = pin.Model(), 0, _placements_m(table)
     model.name = "hexleg"
     parent_frame = model.addFrame(pin.Frame("frame0", 0, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-    joint = 0
     for i, (solid, _, _, mass, com, inertia) in enumerate(links):
-        placement = pin.SE3.Identity() if i == 0 else pin.SE3(_dh_row_m(table, i - 1))
         lower, upper = JOINT_LIMITS[i % 3]
-        joint = model.addJoint(joint, pin.JointModelRZ(), placement, f"joint{i + 1}", np.array([SERVO_TORQUE_NM]),
+        joint = model.addJoint(joint, pin.JointModelRZ(), pin.SE3(P[i]), f"joint{i + 1}", np.array([SERVO_TORQUE_NM]),
                                np.array([SERVO_SPEED_RAD_S]), np.array([lower]), np.array([upper]))
         model.appendBodyToJoint(joint, pin.Inertia(mass, com, inertia), pin.SE3.Identity())
         parent_frame = model.addBodyFrame(solid.name, joint, pin.SE3.Identity(), parent_frame)
-        model.addFrame(pin.Frame(f"frame{i + 1}", joint, parent_frame, pin.SE3(_dh_row_m(table, i)),
-                                 pin.FrameType.OP_FRAME))
-    foot = model.addFrame(pin.Frame("foot", joint, parent_frame, pin.SE3(_dh_row_m(table, table.n - 1)),
-                                    pin.FrameType.OP_FRAME))
+        model.addFrame(pin.Frame(f"frame{i + 1}", joint, parent_frame, pin.SE3(F[i]), pin.FrameType.OP_FRAME))
+    foot = model.addFrame(pin.Frame("foot", joint, parent_frame, pin.SE3(P[-1]), pin.FrameType.OP_FRAME))
     return model, foot
 
 def to_urdf(table=LEG):
-    """URDF text of ``pinocchio_model(table)`` (m, kg, the same limits), numbers written to round-trip exactly.
-
-    Links "hip", one per row (inertial and visuals of its solids) and "foot" (fixed at DH frame n).
-    Notebook 04.
+    """URDF text of ``pinocchio_model(table)`` (m, kg, the same limits), numbers written to round-trip exactly: links
+    "hip", one per row (inertial and visuals of its solids) and "foot" (fixed where the foot is). Notebook 04.
 
     >>> to_urdf().splitlines()[1]
     '<robot name="hexleg">'
     """
-    links = _link_geometry_m(_check_table(table, "to_urdf"))
+    links, P = _link_geometry_m(_check_table(table, "to_urdf")), _placements_m(table)[0]
 
-    def num(*values):
-        return " ".join(repr(float(v)) for v in values)
+    num = lambda *values: " ".join(repr(float(v)) for v in values)   # noqa: E731
+    material = lambda s: f'<material name="{s.name}_colour"><color rgba="{num(*s.rgba)}"/></material>'   # noqa: E731
 
-    def material(solid):
-        return f'<material name="{solid.name}_colour"><color rgba="{num(*solid.rgba)}"/></material>'
-
-    def origin_of_row(i):   # Tz(d) Tx(a) Rx(alpha) as URDF xyz (m) and rpy (rad)
-        return f'<origin xyz="{num(*_dh_row_m(table, i)[:3, 3])}" rpy="{num(table.alpha[i], 0, 0)}"/>'
+    def origin(M):   # a placement (4, 4) m as URDF xyz (m) and rpy (rad): R = Rz(yaw) Ry(pitch) Rx(roll)
+        rpy = (math.atan2(M[2, 1], M[2, 2]), math.atan2(-M[2, 0], math.hypot(M[2, 1], M[2, 2])),
+               math.atan2(M[1, 0], M[0, 0]))
+        return f'<origin xyz="{num(*M[:3, 3])}" rpy="{num(*np.add(rpy, 0.0))}"/>'   # + 0.0: no -0.0
 
     joint_cyl = f'<cylinder radius="{num(_solid_m(JOINT_SOLID)[0])}" length="{num(_solid_m(JOINT_SOLID)[2])}"/>'
     lines = ['<?xml version="1.0"?>', '<robot name="hexleg">',
-             f'  <!-- from a DHTable: a={table.a} mm, alpha={table.alpha} rad, d={table.d} mm -->',
+             f'  <!-- from a DHTable: a={table.a} mm, alpha={table.alpha} rad, d={table.d} mm' + (repr(table).count("=")
+             > 3) * f', offset={table.offset} rad, {table.convention}, tool={table.tool}' + ' -->',
              '  <link name="hip"/>']
     parent = "hip"
     for i, (solid, length, end, mass, com, inertia) in enumerate(links):
-        origin = '<origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>' if i == 0 else origin_of_row(i - 1)
-        tilt = math.atan2(end[0], end[2])
+        u = end / length                                     # the tube's axis: URDF's cylinder z onto it
+        tilt = np.add((math.atan2(-u[1], math.hypot(u[0], u[2])), math.atan2(u[0], u[2]), 0), 0.0)
         lines += [
-            f'  <joint name="joint{i + 1}" type="revolute">',
-            f'    <parent link="{parent}"/>', f'    <child link="{solid.name}"/>',
-            f'    {origin}', '    <axis xyz="0 0 1"/>',
+            f'  <joint name="joint{i + 1}" type="revolute">', f'    <parent link="{parent}"/>',
+            f'    <child link="{solid.name}"/>', f'    {origin(P[i])}', '    <axis xyz="0 0 1"/>',
             f'    <limit lower="{num(JOINT_LIMITS[i % 3, 0])}" upper="{num(JOINT_LIMITS[i % 3, 1])}" '
-            f'effort="{num(SERVO_TORQUE_NM)}" velocity="{num(SERVO_SPEED_RAD_S)}"/>',
-            '  </joint>',
-            f'  <link name="{solid.name}">',
-            f'    <!-- {solid.material}: {solid.diameter_mm} mm x {solid.wall_mm} mm wall, '
-            f'{solid.density_kg_m3} kg/m^3 -->',
-            '    <inertial>', f'      <origin xyz="{num(*com)}" rpy="0.0 0.0 0.0"/>',
-            f'      <mass value="{num(mass)}"/>',
+            f'effort="{num(SERVO_TORQUE_NM)}" velocity="{num(SERVO_SPEED_RAD_S)}"/>', '  </joint>',
+            f'  <link name="{solid.name}">', f'    <!-- {solid.material}: {solid.diameter_mm} mm x {solid.wall_mm} mm '
+            f'wall, {solid.density_kg_m3} kg/m^3 -->', '    <inertial>',
+            f'      <origin xyz="{num(*com)}" rpy="0.0 0.0 0.0"/>', f'      <mass value="{num(mass)}"/>',
             f'      <inertia ixx="{num(inertia[0, 0])}" ixy="{num(inertia[0, 1])}" ixz="{num(inertia[0, 2])}" '
-            f'iyy="{num(inertia[1, 1])}" iyz="{num(inertia[1, 2])}" izz="{num(inertia[2, 2])}"/>',
-            '    </inertial>',
-            f'    <visual name="{solid.name}">', f'      <origin xyz="{num(*(end / 2))}" rpy="{num(0, tilt, 0)}"/>',
+            f'iyy="{num(inertia[1, 1])}" iyz="{num(inertia[1, 2])}" izz="{num(inertia[2, 2])}"/>', '    </inertial>',
+            f'    <visual name="{solid.name}">', f'      <origin xyz="{num(*(end / 2))}" rpy="{num(*tilt)}"/>',
             f'      <geometry><cylinder radius="{num(_solid_m(solid)[0])}" length="{num(length)}"/></geometry>',
             f'      {material(solid)}', '    </visual>',
             f'    <visual name="joint{i + 1}">', '      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>',
-            f'      <geometry>{joint_cyl}</geometry>', f'      {material(JOINT_SOLID)}', '    </visual>',
-            '  </link>']
+            f'      <geometry>{joint_cyl}</geometry>', f'      {material(JOINT_SOLID)}', '    </visual>', '  </link>']
         parent = solid.name
     lines += [
         '  <joint name="foot_joint" type="fixed">', f'    <parent link="{parent}"/>', '    <child link="foot"/>',
-        f'    {origin_of_row(table.n - 1)}', '  </joint>',
-        '  <link name="foot">', '    <visual name="foot">', '      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>',
+        f'    {origin(P[-1])}', '  </joint>', '  <link name="foot">', '    <visual name="foot">',
+        '      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>',
         f'      <geometry><sphere radius="{num(_solid_m(FOOT_SOLID)[0])}"/></geometry>',
         f'      {material(FOOT_SOLID)}', '    </visual>', '  </link>', '</robot>', '']
     return "\n".join(lines)
@@ -749,13 +811,13 @@ def _check_limits(q, where, at=str):
 
 def _damping(Jv, table):
     """lam (mm), shape (...), of the Nakamura-Hanafusa rule for J_v (..., 3, 3): see ``dls_damping``."""
-    a1, a2, a3 = table.a
+    a1, a2, a3 = map(abs, _ik_geometry(table)[1])    # the standard rows' lengths, either convention, any sign
     w, w0 = np.abs(np.linalg.det(Jv)), _DLS_W0 * a2 * a3 * (a1 + a2 + a3) + 1e-300   # mm^3; 1e-300: w / w0 finite
     return np.where(w < w0, _DLS_LAM0 * (1.0 - w / w0), 0.0)
 
 def dls_damping(q, *, table=LEG):
     """Damping lam (mm), (...), of the "dls" solver at q (..., 3) rad: 10 mm (1 - w / w0) for
-    w = |det J_v| < w0 = 0.1 a2 a3 (a1 + a2 + a3), else 0. Notebook 05.
+    w = |det J_v| < w0 = 0.1 |a2 a3| (|a1| + |a2| + |a3|), else 0 (the lengths of the standard rows). Notebook 05.
 
     >>> float(dls_damping([0, 0, 0])), float(dls_damping(ik(STANCE_FOOT)))   # straight knee; stance
     (10.0, 0.0)
@@ -1036,12 +1098,25 @@ def dynamics(q, qd, table=LEG, solids=None):
     out = np.moveaxis(out, 0, -1).reshape(batch + (-1,))
     return out[..., :n * n].reshape(batch + (n, n)), out[..., n * n:-n].reshape(batch + (n, n)), out[..., -n:]
 
+def _servo_limits(qd):
+    speed = qd / SERVO_SPEED_RAD_S                 # the torque-speed line of a DC motor: 0 at no-load speed
+    return -SERVO_TORQUE_NM * np.clip(1 + speed, 0, 1), SERVO_TORQUE_NM * np.clip(1 - speed, 0, 1)
+
+def servo_limits(qd):
+    """(lowest, highest) torque (..., n) N m a joint's servo gives at speeds qd (..., n) rad/s: SERVO_TORQUE_NM at
+    rest, falling linearly to 0 at SERVO_SPEED_RAD_S in the direction of motion (braking: the stall torque).
+    ``simulate``'s servos and notebook 09's. Notebook 08.
+
+    >>> [(x + 0.0).tolist() for x in servo_limits([0.0, 3.25, -6.5])]   # at rest, half speed, no-load backwards
+    [[-0.98, -0.98, 0.0], [0.98, 0.49, 0.98]]
+    """
+    return _servo_limits(_as_array("servo_limits", "qd", qd, unit="rad/s"))
+
 def simulate(q0, qd0, t, command, *, foot_force=None, table=LEG, solids=None):
     """The servo-driven leg, qdd = M^-1 (tau + J_v^T f - C qd - g), by RK4 from q0 (n,) rad, qd0 (n,) rad/s over
     the times t (N,) s: (q (N, n) rad, qd (N, n) rad/s, tau (N - 1, n) N m). Over step k each servo delivers
-    command(k, q, qd) (n,) N m, read once (a digital loop at the rate of t) and clipped to what it can give:
-    SERVO_TORQUE_NM at rest, falling linearly to 0 at SERVO_SPEED_RAD_S in the direction of motion (braking: the
-    stall torque). foot_force (N - 1, 3) N, frame 0, pushes on the foot (the ground in stance). Notebook 08.
+    command(k, q, qd) (n,) N m, read once (a digital loop at the rate of t) and clipped to ``servo_limits``.
+    foot_force (N - 1, 3) N, frame 0, pushes on the foot (the ground in stance). Notebook 08.
 
     >>> q, qd, tau = simulate(ik(STANCE_FOOT), [0, 0, 0], [0, 1e-3, 2e-3], lambda k, q, qd: dynamics(q, qd)[2])
     >>> bool(np.abs(q - q[0]).max() < 1e-15)        # gravity compensated: the leg stays
@@ -1062,9 +1137,8 @@ def simulate(q0, qd0, t, command, *, foot_force=None, table=LEG, solids=None):
 
     taus = np.empty((len(t) - 1, n))
     for k, h in enumerate(np.diff(t)):
-        speed = x[n:] / SERVO_SPEED_RAD_S                 # the torque-speed line of a DC motor: 0 at no-load speed
         tau = taus[k] = np.clip(_as_array("simulate", f"command({k}, q, qd)", command(k, x[:n], x[n:]), (n,), "N m"),
-                                -SERVO_TORQUE_NM * np.clip(1 + speed, 0, 1), SERVO_TORQUE_NM * np.clip(1 - speed, 0, 1))
+                                *_servo_limits(x[n:]))
         k1 = rate(x, tau, F[k])
         k2 = rate(x + h / 2 * k1, tau, F[k])
         k3 = rate(x + h / 2 * k2, tau, F[k])
@@ -1078,10 +1152,13 @@ def simulate(q0, qd0, t, command, *, foot_force=None, table=LEG, solids=None):
 
 # meshcat's own server listens on every interface; this one on loopback only. It reports each viewer page served
 # ("browser=page") and connected ("browser=connected"), and exits once its parent, pid argv[1], ends (not the thread).
+# Its page opens its websocket at "../" from /static/, not meshcat's ws://<host>/ (wrong behind a URL prefix).
 _VIEWER_SERVER = """
 import os, sys, threading, time
 import tornado.web
 from meshcat.servers import zmqserver as z
+_html = open(os.path.join(z.VIEWER_ROOT, z.VIEWER_HTML)).read().replace("viewer.connect();",
+    "viewer.connect(new URL('..', location.href).href.replace(/^http/, 'ws'));")
 def _watch_parent(parent=int(sys.argv.pop(1))):
     while os.getppid() == parent:
         time.sleep(0.1)
@@ -1091,8 +1168,10 @@ _listen = tornado.web.Application.listen
 tornado.web.Application.listen = lambda self, port, address=None, **kw: _listen(self, port, "127.0.0.1", **kw)
 _get, _open = z.StaticFileHandlerNoCache.get, z.WebSocketHandler.open
 def _page(self, path, *a, **kw):
-    if path in ("", "index.html"):
+    if path in ("", z.VIEWER_HTML):
         print("browser=page", flush=True)
+        self.compute_etag = lambda: None   # StaticFileHandler's is for a file
+        return self.finish(_html)
     return _get(self, path, *a, **kw)
 def _connected(self):
     _open(self)
@@ -1101,13 +1180,12 @@ z.StaticFileHandlerNoCache.get, z.WebSocketHandler.open = _page, _connected
 z.main()
 """
 
+_NO_SERVER = types.SimpleNamespace(send=id)   # a Meshcat window that drops what it is sent: the doctests' scenes
+
 def _to_m(x):
     """mm -> m, the viewer's one conversion: lengths, points (..., 3) or the translations of poses (..., 4, 4)."""
     x = np.array(x, dtype=float)
-    if x.shape[-2:] == (4, 4):
-        x[..., :3, 3] *= MM_TO_M
-    else:
-        x *= MM_TO_M
+    (x[..., :3, 3] if x.shape[-2:] == (4, 4) else x)[...] *= MM_TO_M
     return x
 
 def _meshcat():
@@ -1129,12 +1207,34 @@ def _material(rgba):
     mg = _meshcat().geometry
     return mg.MeshPhongMaterial(color=_hex_colour(rgba), opacity=float(rgba[3]), transparent=bool(rgba[3] < 1.0))
 
+def _browser_url(port, env=os.environ, proxy=None):
+    """The viewer's URL for a browser: on 127.0.0.1, or behind a URL prefix (JupyterHub's, Binder's, the base URL of
+    the Jupyter server that started this kernel) jupyter-server-proxy's; None there without the proxy.
+
+    >>> _browser_url(7001, {"JUPYTERHUB_SERVICE_PREFIX": "/user/ann/"}, proxy=True)
+    '/user/ann/proxy/7001/static/'
+    """
+    import importlib.util, json
+    from jupyter_core.paths import jupyter_runtime_dir
+    server = pathlib.Path(jupyter_runtime_dir(), f"jpserver-{os.getppid()}.json")
+    prefix = env.get("JUPYTERHUB_SERVICE_PREFIX") or (json.loads(server.read_text())["base_url"] if server.is_file()
+                                                      else "/")
+    if prefix == "/":
+        return f"http://127.0.0.1:{port}/static/"
+    proxy = importlib.util.find_spec("jupyter_server_proxy") if proxy is None else proxy
+    return f"{prefix.rstrip('/')}/proxy/{port}/static/" if proxy else None
+
 def start_viewer(timeout_s=30.0):
     """Start a meshcat-server bound to 127.0.0.1 only; return a ``meshcat.Visualizer`` connected to it.
 
-    The server ends with the process that started it, whichever thread started it (``stop_viewer`` stops
-    it sooner); show it with ``vis.jupyter_cell(height=...)``. If it exits or is not ready within
-    timeout_s (s), a RuntimeError quotes its last output. Notebook 06 (tests/test_viewer.py runs real servers).
+    Show it with ``vis.jupyter_cell(height=...)``: behind a URL prefix through jupyter-server-proxy, and without
+    the proxy as the static scene (redrawn by ``animate``). The server ends with the process that started it
+    (``stop_viewer`` stops it sooner); not ready within timeout_s (s): a RuntimeError quotes its last output.
+    Notebook 06 (tests/test_viewer.py runs real servers; the example starts none).
+
+    >>> start_viewer(timeout_s=0)
+    Traceback (most recent call last):
+    ValueError: start_viewer: timeout_s (s) must be finite and > 0, at most 1e+06; got 0
     """
     timeout_s = _real("start_viewer", "timeout_s (s)", timeout_s, 0, open_lo=True)
     proc = subprocess.Popen([sys.executable, "-u", "-c", _VIEWER_SERVER, str(os.getpid())], stdin=subprocess.DEVNULL,
@@ -1165,9 +1265,16 @@ def start_viewer(timeout_s=30.0):
                            + ("\n".join(tail) or "(none)"))
     with contextlib.redirect_stdout(io.StringIO()):   # meshcat prints its URL; the notebook shows the viewer instead
         vis = _meshcat().Visualizer(zmq_url=urls["zmq_url"])
-    vis.window.server_proc, vis.window.web_url, vis.window.browsers = proc, urls["web_url"], browsers
-    vis.window.browser_thread = thread
+    vis.window.server_proc, vis.window.browsers, vis.window.browser_thread = proc, browsers, thread
+    vis.window.port = int(urls["web_url"].split(":")[2].split("/")[0])
+    vis.window.web_url = url = _browser_url(vis.window.port)   # what vis.jupyter_cell shows
+    if url is None:   # behind a prefix with no proxy: the static scene (animate redraws it), not a blank box
+        vis.__class__ = type("StaticCellVisualizer", (type(vis),), {"__slots__": (), "jupyter_cell": _static_cell})
     return vis
+
+def _static_cell(vis, height=400):
+    from IPython.display import display
+    vis.window.static = (display(vis.render_static(height), display_id=True), height)
 
 def viewer_running(vis):
     """True while the server of ``start_viewer`` is alive and accepts connections. Notebook 06.
@@ -1178,17 +1285,18 @@ def viewer_running(vis):
     proc = getattr(getattr(vis, "window", None), "server_proc", None)
     if proc is None or proc.poll() is not None:
         return False
-    port = int(vis.window.web_url.split(":")[2].split("/")[0])
     try:
-        with socket.create_connection(("127.0.0.1", port), timeout=1.0):
+        with socket.create_connection(("127.0.0.1", vis.window.port), timeout=1.0):
             return True
     except OSError:
         return False
 
 def stop_viewer(vis):
-    """Stop the server of ``start_viewer``; its exit code. A page still loading first gets 10 s to connect.
+    """Stop the server of ``start_viewer``; its exit code. A page still loading first gets 10 s to connect. Notebook 06.
 
-    Notebook 06.
+    >>> stop_viewer(None)
+    Traceback (most recent call last):
+    hexleg_utils._WrongType: stop_viewer: vis was not made by start_viewer (it has no server process); got None (NoneType)
     """
     proc = getattr(getattr(vis, "window", None), "server_proc", None)
     if proc is None:
@@ -1225,6 +1333,9 @@ def leg_solid_poses(table=LEG):
 
     Link i runs from o_{i-1} to o_i (frame i), joint i's housing sits at o_{i-1} along z_{i-1} (frame
     i-1), the foot at o_n. Notebook 06.
+
+    >>> [(k, name, round(length)) for k, name, _, _, length in leg_solid_poses()][:3]
+    [(1, 'coxa', 50), (2, 'femur', 100), (3, 'tibia', 100)]
     """
     T0 = frames(np.zeros(_check_table(table, "leg_solid_poses").n), table)
     out = []
@@ -1252,6 +1363,10 @@ def add_leg(vis, name="leg", mount=None, q=None, table=LEG):
     """Draw the leg in Meshcat as its solids at q (n,) rad under node ``name``, posed by mount (4, 4) mm.
 
     Each solid hangs under ``{name}/frame{k}``, set to ``frames(q)[k]``; returns ``name``. Notebook 06.
+
+    >>> vis = _meshcat().Visualizer(window=_NO_SERVER)
+    >>> add_leg(vis, "leg", q=[0.0, -0.3, 1.6]), add_ground(vis), add_path(vis, [[150, 0, -100], [150, 30, -80]])
+    ('leg', 'ground', 'leg/foot_path')
     """
     mg, table = _meshcat().geometry, _check_table(table, "add_leg")
     mount = np.eye(4) if mount is None else _as_array("add_leg", "mount", mount, (4, 4), "mm", limit=math.inf)
@@ -1267,10 +1382,8 @@ def add_leg(vis, name="leg", mount=None, q=None, table=LEG):
         vis[name][f"frame{k}"].set_transform(T[k])
     return name
 
-def add_ground(vis, z_mm=-100.0, size_mm=(600.0, 600.0), name="ground", rgba=(0.82, 0.82, 0.80, 1.0)):
-    """A 4 mm floor slab whose top is z = z_mm (mm, world); hides meshcat's grid and axes; returns ``name``.
-
-    Notebook 06.
+def add_ground(vis, z_mm=-100.0, size_mm=(600.0, 600.0), name="ground"):
+    """A 4 mm slab whose top is z = z_mm (mm, world); hides meshcat's grid and axes; returns ``name``. Notebook 06.
 
     >>> add_ground(None, size_mm=(600, 0))
     Traceback (most recent call last):
@@ -1278,18 +1391,16 @@ def add_ground(vis, z_mm=-100.0, size_mm=(600.0, 600.0), name="ground", rgba=(0.
     """
     mg = _meshcat().geometry
     sx, sy = _as_array("add_ground", "size_mm", size_mm, (2,), "mm", limit=(1e-3, _MAX))
-    z_mm, rgba = _real("add_ground", "z_mm (mm)", z_mm), _as_array("add_ground", "rgba", rgba, (4,), limit=(0, 1))
+    z_mm = _real("add_ground", "z_mm (mm)", z_mm)
     _check_vis("add_ground", vis, name)
-    vis[name].set_object(mg.Box(_to_m([sx, sy, 4.0])), _material(rgba))
+    vis[name].set_object(mg.Box(_to_m([sx, sy, 4.0])), _material((0.82, 0.82, 0.80, 1.0)))   # light grey
     vis[name].set_transform(_to_m(body_pose([0.0, 0.0, z_mm - 2.0], np.zeros(3))))
     vis["/Grid"].set_property("visible", False)
     vis["/Axes"].set_property("visible", False)
     return name
 
 def add_path(vis, points_mm, name="leg/foot_path", rgba=(0.85, 0.10, 0.10, 1.0)):
-    """A polyline through points (T, 3) mm in the frame of the node's parent; returns ``name``.
-
-    Notebook 06.
+    """A polyline through points (T, 3) mm in the frame of the node's parent; returns ``name``. Notebook 06.
 
     >>> add_path(None, [[150, 0, -100]])
     Traceback (most recent call last):
@@ -1306,9 +1417,9 @@ def add_path(vis, points_mm, name="leg/foot_path", rgba=(0.85, 0.10, 0.10, 1.0))
     return name
 
 def frame_camera(vis, target_mm, eye_mm, zoom=1.0):
-    """Look from eye_mm at target_mm ((3,) mm, world); zoom > 1 narrows the view. Orbit is about target.
+    """Look from eye_mm at target_mm ((3,) mm, world); zoom > 1 narrows the view. Orbit is about target. Notebook 06.
 
-    Notebook 06.
+    >>> frame_camera(_meshcat().Visualizer(window=_NO_SERVER), target_mm=[95, 0, -40], eye_mm=[365, -270, 70])
     """
     target, eye = (_as_array("frame_camera", k, v, (3,), "mm") for k, v in (("target_mm", target_mm),
                                                                              ("eye_mm", eye_mm)))
@@ -1322,15 +1433,17 @@ def frame_camera(vis, target_mm, eye_mm, zoom=1.0):
     camera.set_property("position", [float(d[0]), float(d[2]), float(-d[1])])
     camera.set_property("zoom", float(zoom))
 
-def animate(vis, legs, fps, poses=None, play=True, repetitions=1000, table=LEG):
+def animate(vis, legs, fps, poses=None, play=True, table=LEG):
     """One Meshcat animation of legs {name: q (T, n) rad} (``add_leg``) and poses {path: (T, 4, 4) mm}.
 
-    Sample k plays at k / fps s; at most 1e5 keyframes (T times the paths). Returns the Animation it sent.
+    Sample k plays at k / fps s, looping (if play); at most 1e5 keyframes (T times the paths). Returns the Animation.
     Notebook 06.
+
+    >>> len(animate(_meshcat().Visualizer(window=_NO_SERVER), {"leg": np.zeros((5, 3))}, fps=10).clips)   # frames 1-3
+    3
     """
     Animation = _meshcat().animation.Animation
     fps = _real("animate", "fps (samples per second)", fps, 0, open_lo=True)
-    repetitions = _real("animate", "repetitions", repetitions, 1, integer=True)
     _check_vis("animate", vis)
     if not (isinstance(legs, dict) and isinstance(poses, (dict, type(None))) and isinstance(play, (bool, np.bool_))):
         raise _WrongType(f"animate: legs and poses must be dicts {{path: samples}}, play a bool; got {_given(legs)}, "
@@ -1350,13 +1463,17 @@ def animate(vis, legs, fps, poses=None, play=True, repetitions=1000, table=LEG):
         with anim.at_frame(vis, k) as frame:
             for path, T in tracks.items():
                 frame[path].set_transform(T[k])
-    vis.set_animation(anim, play=bool(play), repetitions=repetitions)
+    vis.set_animation(anim, play=bool(play), repetitions=1000)   # 1000 loops: about as long as anyone watches
+    if getattr(vis.window, "static", None):
+        vis.window.static[0].update(vis.render_static(vis.window.static[1]))
     return anim
 
 def export_html(vis, path):
-    """Write the scene and its animation as one self-contained HTML file (no server, no network); its path.
+    """Write the scene and its animation as one self-contained HTML file (no server, no network); its path. Notebook 06.
 
-    Notebook 06.
+    >>> export_html(_meshcat().Visualizer(window=_NO_SERVER), 42)
+    Traceback (most recent call last):
+    hexleg_utils._WrongType: export_html: path must be a str or os.PathLike; got 42 (int)
     """
     _check_vis("export_html", vis)
     if not isinstance(path, (str, os.PathLike)):
@@ -1418,25 +1535,16 @@ def body_pose(xyz, rpy):
     out[..., :3, 3] = xyz
     return out
 
-@dataclass(frozen=True, eq=False)
-class TripodGait:
-    """A computed tripod gait at times t (T,) s; world x forward, y left, z up (ground z = 0). Notebook 07.
+TripodGait = make_dataclass("TripodGait", "t body_xyz body_rpy q feet stance mounts period step_length step_height "
+                            "speed".split(), frozen=True, eq=False, namespace={"__module__": __name__, "__doc__": """A computed tripod gait at times
+    t (T,) s; world x forward, y left, z up (ground z = 0). Notebook 07.
 
     body_xyz (T, 3) mm, body_rpy (T, 3) rad: the PLANNED body pose (an input, not a measurement); q (T, 6, 3)
     rad; feet (T, 6, 3) mm from q by ``hexapod_feet``; stance (T, 6); mounts (6, 4, 4); period s; mm, mm/s.
-    """
 
-    t: np.ndarray
-    body_xyz: np.ndarray
-    body_rpy: np.ndarray
-    q: np.ndarray
-    feet: np.ndarray
-    stance: np.ndarray
-    mounts: np.ndarray
-    period: float
-    step_length: float
-    step_height: float
-    speed: float
+    >>> tripod_gait(cycles=1).stance.shape          # 101 samples at 100 Hz, 6 legs
+    (101, 6)
+    """})
 
 def hexapod_feet(body_xyz, body_rpy, q, table=LEG):
     """World feet (..., 6, 3) mm: body_pose(body_xyz, body_rpy) @ mounts[leg] @ [fk(q[..., leg, :]), 1].
@@ -1513,12 +1621,17 @@ def add_hexapod(vis, gait):
     """Draw the hexapod of a ``TripodGait`` in Meshcat at its first sample; return the body's node path.
 
     Nodes: "hexapod/body" (``body_pose``, a grey HEXAPOD_BODY_MM box), the legs "hexapod/body/leg1..6"
-    (``add_leg`` on ``gait.mounts``), "hexapod/ground" (top at z = 0) and each foot's world path
+    (``add_leg`` on ``gait.mounts``), "hexapod/ground" (top at z = 0, under the whole walk) and each foot's world path
     "hexapod/trail1..6" (blue tripod 1-3-5, orange 2-4-6). Notebook 07.
+
+    >>> add_hexapod(None, tripod_gait(cycles=1))
+    Traceback (most recent call last):
+    hexleg_utils._WrongType: add_hexapod: vis must be a meshcat.Visualizer; got None (NoneType)
     """
     _check_gait("add_hexapod", vis, gait)
     mg = _meshcat().geometry
-    add_ground(vis, z_mm=0.0, size_mm=(1200.0, 800.0), name="hexapod/ground")
+    half = float(np.abs(gait.body_xyz[:, 0]).max()) + 600.0         # mm: the walk, then the legs' span and more
+    add_ground(vis, z_mm=0.0, size_mm=(2 * half, 800.0), name="hexapod/ground")
     body = "hexapod/body"
     vis[body].set_transform(_to_m(body_pose(gait.body_xyz[0], gait.body_rpy[0])))
     vis[body]["box"].set_object(mg.Box(_to_m(HEXAPOD_BODY_MM)), _material((0.55, 0.57, 0.60, 1.0)))
@@ -1527,10 +1640,3 @@ def add_hexapod(vis, gait):
         add_path(vis, gait.feet[:, i - 1], name=f"hexapod/trail{i}",
                  rgba=_TRIPOD_RGBA[0 if i in HEXAPOD_TRIPODS[0] else 1])
     return body
-
-def animate_hexapod(vis, gait):
-    """Animate the hexapod of ``add_hexapod``: body pose and joints over gait.t; the Animation. Notebook 07."""
-    _check_gait("animate_hexapod", vis, gait)
-    fps = 1.0 / float(gait.t[1] - gait.t[0])
-    legs = {f"hexapod/body/leg{i}": gait.q[:, i - 1] for i in range(1, len(gait.mounts) + 1)}
-    return animate(vis, legs, fps, poses={"hexapod/body": body_pose(gait.body_xyz, gait.body_rpy)})

@@ -30,7 +30,7 @@ Q = hu.ik(hu.STANCE_FOOT)                                                       
 NUMPY_TEXT = ("could not convert", "setting an array element", "shape mismatch", "could not be broadcast",
               "has no attribute", "unhashable type", "not subscriptable", "truth value of an array")
 # the dynamics section (notebook 08) checks its input with the same helpers, tested in tests/test_dynamics.py
-OWNED_ELSEWHERE = {"symbolic_dynamics", "dynamics", "simulate"}
+OWNED_ELSEWHERE = {"symbolic_dynamics", "dynamics", "servo_limits", "simulate"}
 CAST_WARNINGS = (RuntimeWarning, np.exceptions.ComplexWarning)   # overflow, invalid value, complex -> real
 
 
@@ -71,10 +71,20 @@ CASES = [
     case("DHTable", V, lambda c: hu.DHTable(a=[[50, 100, 100]], alpha=(0, 0, 0)), "a must have shape (n,)", "(1, 3)"),
     case("DHTable", V, lambda c: hu.DHTable(a=(50, 100, 100), alpha=(0, 0, 0), d=(0, np.nan, 0)),
          "d must be finite", "nan"),
-    case("DHTable", V, lambda c: hu.DHTable(a=(5e6, 100, 100), alpha=(0, 0, 0)), "|a| <= 1e+06", "5000000.0"),
-    case("DHTable", V, lambda c: hu.DHTable(a=(50, -1, 100), alpha=(0, 0, 0)), ">= 0", "rows [2]", "-1.0"),
-    case("DHTable", V, lambda c: hu.DHTable(a=(50, 100, 100), alpha=(4, 0, 0)), "[-pi, pi]", "rows [1]"),
+    case("DHTable", V, lambda c: hu.DHTable(a=(5e6, 100, 100), alpha=(0, 0, 0)), "|a| <= 1e+06", "row 1", "5000000.0"),
+    case("DHTable", V, lambda c: hu.DHTable(a=(50, 100, 100), alpha=(4, 0, 0)), "[-pi, pi]", "row 1 has alpha = 4.0"),
+    case("DHTable", V, lambda c: hu.DHTable(a=(50, 100, 100), alpha=(0, 0, 0), offset=(0, np.inf, 0)),
+         "offset must be finite", "row 2 has offset = inf"),
+    case("DHTable", V, lambda c: hu.DHTable(a=(50, 100, 100), alpha=(0, 0, 0), convention="Craig"),
+         "convention must be one of 'standard', 'modified'", "'Craig'"),
+    case("DHTable", T, lambda c: hu.DHTable(a=(50, 100, 100), alpha=(0, 0, 0), convention=None),
+         "convention must be one of", "None"),
+    case("DHTable", V, lambda c: hu.DHTable(a=(0, 50), alpha=(0, 0), convention="modified", tool=(1, 2, 3)),
+         "tool (a_n mm, alpha_n rad) must have shape (2,)", "(3,)"),
+    case("DHTable", V, lambda c: hu.DHTable(a=(0, 50), alpha=(0, 0), convention="modified", tool=(100, 4)),
+         "tool alpha_n (rad) must be finite", "4.0"),
     case("DHTable", V, lambda c: hu.DHTable(a=[1] * 101, alpha=[0] * 101), "at most 100", "101"),
+    case("use_leg", V, lambda c: hu.use_leg({"a": (50,), "alpha": (0,), "twist": 1}), "use_leg: table's keys", "'twist'"),
     case("exact_angle", T, lambda c: hu.exact_angle("0.5"), "angle (rad) must be", "'0.5'"),
     case("exact_angle", T, lambda c: hu.exact_angle(1j), "angle (rad) must be", "1j"),
     case("exact_angle", T, lambda c: hu.exact_angle(sp.I), "angle (rad) must be", "ImaginaryUnit"),
@@ -116,15 +126,15 @@ for fn in ("frames", "fk", "jacobian"):
     ]
 CASES += [
     case("reach_range", V, lambda c: hu.reach_range(hu.DHTable(a=(50, 100, 100), alpha=(0, 0, 0))),
-         "the closed form is for", "alpha = (-pi/2, 0, 0)"),
-    case("reach_range", V, lambda c: hu.reach_range(NO_CLOSED_FORM), "a2 > 0, a3 > 0", "a=(50.0, 0.0, 100.0)"),
+         "the closed form needs the seed's geometry", "alpha1 = -pi/2 or pi/2"),
+    case("reach_range", V, lambda c: hu.reach_range(NO_CLOSED_FORM), "a2 != 0, a3 != 0", "a=(50.0, 0.0, 100.0)"),
     case("ik", T, lambda c: hu.ik("150, 0, -100"), "p must be real numbers (mm)", "'150, 0, -100'"),
     case("ik", V, lambda c: hu.ik([150, 0]), "p must have shape (..., 3)", "(2,)"),
     case("ik", V, lambda c: hu.ik([150, np.nan, -100]), "p must be finite (mm)", "p[1] = nan"),
     case("ik", V, lambda c: hu.ik([400, 0, 0]), "out of reach", "reaches 0 to 200 mm"),
     case("ik", T, lambda c: hu.ik([150, 0, -100], knee=1), "knee must be one of 'up', 'down'", "1 (int)"),
     case("ik", V, lambda c: hu.ik([150, 0, -100], knee="sideways"), "knee must be one of", "'sideways'"),
-    case("ik", V, lambda c: hu.ik([150, 0, 0], NO_CLOSED_FORM), "a2 > 0, a3 > 0", "divides by a2 a3"),
+    case("ik", V, lambda c: hu.ik([150, 0, 0], NO_CLOSED_FORM), "a2 != 0, a3 != 0", "divides by a2 a3", "numerically"),
     case("draw_leg", T, lambda c: hu.draw_leg(None, Q), "ax must be a 3D matplotlib Axes", "None"),
     case("draw_leg", V, lambda c: hu.draw_leg(c.ax, np.zeros((2, 3))), "q must have shape (3,)", "(2, 3)"),
     case("draw_leg", T, lambda c: hu.draw_leg(c.ax, Q, triad_mm="30"), "triad_mm (mm) must be finite and > 0",
@@ -200,8 +210,6 @@ CASES += [
          "in [0.001, 1e+06]", "size_mm[1] = 0.0"),
     case("add_ground", T, lambda c: hu.add_ground(c.vis, size_mm="big"), "size_mm must be real numbers", "'big'"),
     case("add_ground", V, lambda c: hu.add_ground(c.vis, z_mm=np.inf), "z_mm (mm) must be finite", "inf"),
-    case("add_ground", V, lambda c: hu.add_ground(c.vis, rgba=(1, 1, 1, 2)), "rgba must be finite and in [0, 1]",
-         "rgba[3] = 2.0"),
     case("add_path", V, lambda c: hu.add_path(c.vis, [[150, 0, -100]]), "points_mm must hold T >= 2 points",
          "(1, 3)"),
     case("add_path", V, lambda c: hu.add_path(c.vis, np.zeros((5, 2))), "points_mm must have shape (T, 3)", "(5, 2)"),
@@ -220,8 +228,6 @@ CASES += [
          "list"),
     case("animate", T, lambda c: hu.animate(c.vis, {"leg": np.zeros((4, 3))}, fps="10"),
          "fps (samples per second) must be finite and > 0", "'10'"),
-    case("animate", T, lambda c: hu.animate(c.vis, {"leg": np.zeros((4, 3))}, fps=10, repetitions=1.5),
-         "repetitions must be an integer", "1.5"),
     case("animate", V, lambda c: hu.animate(c.vis, {"leg": np.full((4, 3), np.nan)}, fps=10),
          "legs['leg'] must be finite (rad)", "nan"),
     case("animate", V, lambda c: hu.animate(c.vis, {"leg": np.zeros(3)}, fps=10), "legs['leg'] must have shape (T, 3)",
@@ -246,11 +252,10 @@ CASES += [
     case("tripod_gait", V, lambda c: hu.tripod_gait(period=1e-310), "period (s) must be finite and >= 0.001",
          "1e-310"),
     case("tripod_gait", V, lambda c: hu.tripod_gait(center=(150, 0, np.nan)), "center must be finite (mm)", "nan"),
-    case("tripod_gait", V, lambda c: hu.tripod_gait(table=NO_CLOSED_FORM), "a2 > 0, a3 > 0", "closed form"),
+    case("tripod_gait", V, lambda c: hu.tripod_gait(table=NO_CLOSED_FORM), "a2 != 0, a3 != 0", "closed form"),
     case("add_hexapod", T, lambda c: hu.add_hexapod(c.vis, {"t": [0, 1]}), "gait must be a TripodGait", "dict"),
     case("add_hexapod", T, lambda c: hu.add_hexapod(None, c.gait), "vis must be a meshcat.Visualizer", "None"),
-    case("animate_hexapod", T, lambda c: hu.animate_hexapod(c.vis, None), "gait must be a TripodGait", "None"),
-    case("animate_hexapod", V, lambda c: hu.animate_hexapod(c.vis, dataclasses.replace(c.gait, t=[0.0, np.nan])),
+    case("add_hexapod", V, lambda c: hu.add_hexapod(c.vis, dataclasses.replace(c.gait, t=[0.0, np.nan])),
          "gait.t must be finite (s)", "nan"),
 ]
 
@@ -333,7 +338,7 @@ def test_dls_at_a_singularity_returns_the_damped_least_squares_rates_and_drops_t
 @pytest.mark.parametrize("a", [(50, 0, 100), (50, 100, 0), (50, 0, 0)], ids=["a2=0", "a3=0", "a2=a3=0"])
 def test_ik_refuses_a_zero_link_length_instead_of_returning_nan(a):
     table = hu.DHTable(a=a, alpha=(-math.pi / 2, 0, 0))           # DHTable accepts it: a = 0 is a valid DH row
-    with pytest.raises(ValueError, match=r"^ik: the closed form .* a2 > 0, a3 > 0 \(it divides by a2 a3\)"):
+    with pytest.raises(ValueError, match=r"^ik: the closed form needs the seed's geometry: a2 != 0, a3 != 0 \(it divides by a2 a3\)"):
         hu.ik([150, 0, 0], table)
     assert np.all(np.isfinite(hu.fk([0.0, 0.5, 0.5], table)))    # the forward chain has no such limit
 
@@ -388,9 +393,8 @@ def test_the_issues_obscure_errors_are_now_clear():
 
 def test_a_one_sample_gait_is_refused_by_the_viewer_functions(ctx):
     one = dataclasses.replace(ctx.gait, t=ctx.gait.t[:1], q=ctx.gait.q[:1], feet=ctx.gait.feet[:1])
-    for fn in (hu.add_hexapod, hu.animate_hexapod):                 # animate_hexapod had an IndexError
-        with pytest.raises(ValueError, match=rf"^{fn.__name__}: gait must be a TripodGait .* of T >= 2 samples"):
-            fn(ctx.vis, one)
+    with pytest.raises(ValueError, match=r"^add_hexapod: gait must be a TripodGait .* of T >= 2 samples"):
+        hu.add_hexapod(ctx.vis, one)
 
 
 def test_finite_input_never_becomes_nan_or_inf_in_the_issues_cases():
@@ -455,7 +459,9 @@ JUNK = [None, "1", b"1", True, 1j, math.nan, math.inf, -math.inf, 1e308, -1e308,
         object(), {"a": 1}, [1, "x"], np.array([1 + 1j]), np.zeros((2, 7))]
 _vel = lambda s: np.array([0.0, 10.0, 0.0])                                        # noqa: E731 (mm/s)
 VALID = {   # keywords of a call that works, per public function: junk then replaces one of them at a time
-    "DHTable": lambda c: dict(a=(50, 100, 100), alpha=(-math.pi / 2, 0, 0), d=None),
+    "DHTable": lambda c: dict(a=(50, 100, 100), alpha=(-math.pi / 2, 0, 0), d=None, offset=None, convention="standard",
+                              tool=(0, 0)),
+    "use_leg": lambda c: dict(table={"a": (50, 100, 100), "alpha": (-math.pi / 2, 0, 0)}),
     "exact_angle": lambda c: dict(angle=0.5),
     "dh_transform": lambda c: dict(theta=sp.Symbol("theta"), d=0, a=50, alpha=-sp.pi / 2),
     "trig_simplify": lambda c: dict(expr=sp.cos(sp.Symbol("q")) ** 2),
@@ -488,18 +494,17 @@ VALID = {   # keywords of a call that works, per public function: junk then repl
     "stop_viewer": lambda c: dict(vis=c.vis),                                       # no server here (NO_BASELINE)
     "leg_solid_poses": lambda c: dict(table=hu.LEG),
     "add_leg": lambda c: dict(vis=c.vis, name="leg", mount=None, q=None, table=hu.LEG),
-    "add_ground": lambda c: dict(vis=c.vis, z_mm=-100.0, size_mm=(600, 600), name="ground", rgba=(0.8, 0.8, 0.8, 1.0)),
+    "add_ground": lambda c: dict(vis=c.vis, z_mm=-100.0, size_mm=(600, 600), name="ground"),
     "add_path": lambda c: dict(vis=c.vis, points_mm=[[0, 0, 0], [1, 0, 0]], name="path", rgba=(1, 0, 0, 1)),
     "frame_camera": lambda c: dict(vis=c.vis, target_mm=[0, 0, 0], eye_mm=[300, 0, 0], zoom=1.0),
     "animate": lambda c: dict(vis=c.vis, legs={"leg": np.zeros((4, 3))}, fps=10.0, poses=None, play=True,
-                              repetitions=1, table=hu.LEG),
+                              table=hu.LEG),
     "export_html": lambda c: dict(vis=c.vis, path="scene.html"),
     "body_pose": lambda c: dict(xyz=[0, 0, 100], rpy=[0, 0, 0]),
     "hexapod_feet": lambda c: dict(body_xyz=[0, 0, 100], body_rpy=[0, 0, 0], q=np.zeros((6, 3)), table=hu.LEG),
     "tripod_gait": lambda c: dict(step_length=60.0, step_height=30.0, period=1.0, cycles=1, rate_hz=20.0,
                                   center=hu.STANCE_FOOT, table=hu.LEG),
     "add_hexapod": lambda c: dict(vis=c.vis, gait=c.gait),
-    "animate_hexapod": lambda c: dict(vis=c.vis, gait=c.gait),
 }
 NO_BASELINE = {"start_viewer", "stop_viewer"}   # the valid call would start a server, or needs one
 # a flag read for its truth value, and a colour matplotlib checks (its ValueError names the colour)

@@ -279,8 +279,11 @@ def test_simulator_agrees_with_pinocchio_aba_loop():
     (lambda: hu.dynamics([0, 0, 1], [0, 0, 0], solids=[(0.1, [0, np.nan, 0], np.eye(3) * 1e-5)] * 3), "COM"),
     (lambda: hu.dynamics([0, 0, 1], [0, 0, 0], solids=[(0.1, [0, 0, 0], np.eye(3) * 1e-5)] * 2), "3 triples"),
     (lambda: hu.symbolic_dynamics(solids="symbolc"), "'symbolic'"),
+    (lambda: hu.servo_limits([0.0, np.nan]), "qd"),
+    (lambda: hu.servo_limits("fast"), "real numbers"),
 ], ids=["nan-q", "inf-qd", "wrong-shape", "nan-q0", "nan-command", "t-not-increasing", "foot-force-shape",
-        "negative-mass", "inertia-not-positive", "inertia-asymmetric", "nan-com", "two-solids", "misspelt-symbolic"])
+        "negative-mass", "inertia-not-positive", "inertia-asymmetric", "nan-com", "two-solids", "misspelt-symbolic",
+        "nan-servo-speed", "text-servo-speed"])
 def test_bad_input_gets_a_clear_value_error(call, message):
     """Seen to fail: with the eigenvalue check removed from hu._solids the negative principal moment went through (no
     error); with the mass check removed, the negative mass."""
@@ -310,3 +313,14 @@ def test_exported_dynamics_scene_draws_both_legs_and_plays_with_no_network(brows
     assert leg_coloured(empty_scene) < 200 and leg_coloured(first) > LEGS_DRAWN
     assert changed_fraction(first, empty_scene) > 0.10 and changed_fraction(first, later) > 0.005
 
+
+
+def test_servo_limits_are_the_torque_speed_line_of_the_servo_class():
+    """The envelope at its corners, from the servo's two numbers: stall torque at rest (both directions), half of it
+    forward at half the no-load speed, none forward at or beyond the no-load speed, the full stall torque braking.
+    Exact in binary: 0.98 * 0.5 and the clip to 0 and 1 round nothing away. Seen to fail: the speed clip written
+    1 - |speed| (braking limited too) gave 0.49 braking at half speed."""
+    w0, ts = hu.SERVO_SPEED_RAD_S, hu.SERVO_TORQUE_NM
+    lo, hi = hu.servo_limits([0.0, w0 / 2, w0, 2 * w0, -w0 / 2])
+    np.testing.assert_allclose(hi, [ts, ts / 2, 0.0, 0.0, ts], rtol=1e-15)
+    np.testing.assert_allclose(lo, [-ts, -ts, -ts, -ts, -ts / 2], rtol=1e-15)

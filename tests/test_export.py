@@ -19,10 +19,12 @@ from sympy.parsing.sympy_parser import (implicit_multiplication_application, par
                                         standard_transformations)
 
 import hexleg_utils as hu
+import test_own_leg
 from conftest import require_tool
 
 NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "03-jacobian.ipynb"
 OTHER_LEG = hu.DHTable(a=(30.0, 80.0, 120.0), alpha=(-math.pi / 2, 0.0, 0.0), d=(15.0, 0.0, 0.0))
+OWN_LEG = hu.use_leg(test_own_leg.OWN_LEG)     # Craig's convention, d1, joint offsets, a signed tibia
 
 
 def run_octave(tmp_path, files, script):
@@ -42,7 +44,7 @@ def numbers(text, shape):
     return np.array([float(x) for x in text.split()]).reshape(shape)
 
 
-@pytest.mark.parametrize("table", [hu.LEG, OTHER_LEG], ids=["LEG", "other-leg-with-d1"])
+@pytest.mark.parametrize("table", [hu.LEG, OTHER_LEG, OWN_LEG], ids=["LEG", "other-leg-with-d1", "own-leg-modified"])
 def test_matlab_function_block_in_octave_matches_numpy_pinv_at_random_inputs(tmp_path, rng_seed, table):
     rng = np.random.default_rng(rng_seed)
     n_samples = 50
@@ -146,6 +148,8 @@ def test_numpy_export_evaluates_to_jacobian_and_frames(rng_seed):
     exec(hu.numpy_code(hu.symbolic_jacobian(), "jacobian_leg"), namespace)
     exec(hu.numpy_code(hu.symbolic_transforms()[-1], "foot_pose_leg"), namespace)
     exec(hu.numpy_code(hu.symbolic_jacobian(OTHER_LEG), "jacobian_other", OTHER_LEG), namespace)
+    exec(hu.numpy_code(hu.symbolic_jacobian(OWN_LEG), "jacobian_own", OWN_LEG), namespace)
+    exec(hu.numpy_code(hu.symbolic_transforms(OWN_LEG)[-1], "foot_pose_own", OWN_LEG), namespace)
     rng = np.random.default_rng(rng_seed + 2)
     for q in rng.uniform(-np.pi, np.pi, (20, 3)):
         # same expressions evaluated in another order (lambdify uses cse): a few ulp of 250 mm
@@ -153,11 +157,15 @@ def test_numpy_export_evaluates_to_jacobian_and_frames(rng_seed):
         np.testing.assert_allclose(namespace["foot_pose_leg"](*q), hu.frames(q)[-1], rtol=0, atol=1e-12)
         np.testing.assert_allclose(namespace["jacobian_other"](*q), hu.jacobian(q, OTHER_LEG),
                                    rtol=0, atol=1e-12)
+        # the offsets print as 15-digit floats (sympy's Float): cos(q + 0.1) off by ~1e-16 rad, 1e-13 mm here
+        np.testing.assert_allclose(namespace["jacobian_own"](*q), hu.jacobian(q, OWN_LEG), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(namespace["foot_pose_own"](*q), hu.frames(q, OWN_LEG)[-1], rtol=0, atol=1e-11)
 
 
 def test_exports_take_the_link_lengths_from_the_table():
     block = hu.matlab_function_block(OTHER_LEG)
     assert "a1 = 30; a2 = 80; a3 = 120; d1 = 15;" in block.splitlines()
+    assert "a1 = 40; a2 = 110; a3 = -95; d1 = 25;" in hu.matlab_function_block(OWN_LEG).splitlines()   # Craig's a_i
     assert "def jacobian_leg(q1, q2, q3, a1=50, a2=100, a3=100):" in \
         hu.numpy_code(hu.symbolic_jacobian(), "jacobian_leg")
 

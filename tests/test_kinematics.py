@@ -6,6 +6,7 @@ the symbolic result), finite differences, or the forward map itself.
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -14,13 +15,23 @@ import sympy as sp
 import hexleg_utils as hu
 
 
-def random_table(rng, n=3):
-    return hu.DHTable(a=rng.uniform(0, 150, n), alpha=rng.uniform(-math.pi, math.pi, n),
-                      d=rng.uniform(-80, 80, n))
+def random_table(rng, n=3, convention="standard"):
+    """Signed lengths, joint offsets, either convention (a modified table with a random tool)."""
+    tool = (rng.uniform(-150, 150), rng.uniform(-math.pi, math.pi)) if convention == "modified" else (0, 0)
+    return hu.DHTable(a=rng.uniform(-150, 150, n), alpha=rng.uniform(-math.pi, math.pi, n),
+                      d=rng.uniform(-80, 80, n), offset=rng.uniform(-math.pi, math.pi, n),
+                      convention=convention, tool=tool)
+
+
+def as_modified(table):
+    """The same leg in Craig's convention: row i takes a_{i-1}, alpha_{i-1}; the last a, alpha become the tool."""
+    return hu.DHTable(a=(0,) + table.a[:-1], alpha=(0,) + table.alpha[:-1], d=table.d, offset=table.offset,
+                      convention="modified", tool=(table.a[-1], table.alpha[-1]))
 
 
 def numpy_dh_chain(q, table):
-    """Frames 0..n of one configuration, multiplied out from Rz Tz Tx Rx in NumPy: an independent path."""
+    """Frames 0..n (and the foot, modified) of one configuration, multiplied out in NumPy from the convention's
+    elementary moves, theta = q + offset: an independent path."""
     def rz(t):
         c, s = math.cos(t), math.sin(t)
         return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
@@ -35,15 +46,21 @@ def numpy_dh_chain(q, table):
         return m
 
     T = [np.eye(4)]
-    for qi, a, al, d in zip(q, table.a, table.alpha, table.d):
-        T.append(T[-1] @ rz(qi) @ trans(0, 0, d) @ trans(a, 0, 0) @ rx(al))
+    for qi, a, al, d, off in zip(q, table.a, table.alpha, table.d, table.offset):
+        if table.convention == "standard":
+            T.append(T[-1] @ rz(qi + off) @ trans(0, 0, d) @ trans(a, 0, 0) @ rx(al))
+        else:
+            T.append(T[-1] @ rx(al) @ trans(a, 0, 0) @ rz(qi + off) @ trans(0, 0, d))
+    if table.convention == "modified":
+        T.append(T[-1] @ trans(table.tool[0], 0, 0) @ rx(table.tool[1]))
     return np.array(T)
 
 
 def numpy_geometric_jacobian(q, table):
     T = numpy_dh_chain(q, table)
     o_n = T[-1][:3, 3]
-    cols = [np.concatenate([np.cross(Ti[:3, 2], o_n - Ti[:3, 3]), Ti[:3, 2]]) for Ti in T[:-1]]
+    axes = T[:table.n] if table.convention == "standard" else T[1:table.n + 1]   # joint i: z_{i-1}, or z_i (Craig)
+    cols = [np.concatenate([np.cross(Ti[:3, 2], o_n - Ti[:3, 3]), Ti[:3, 2]]) for Ti in axes]
     return np.array(cols).T
 
 
@@ -51,10 +68,13 @@ def numpy_geometric_jacobian(q, table):
 
 @pytest.mark.parametrize("kwargs, words", [
     (dict(a=(50, 100), alpha=(0, 0, 0)), "equal lengths"),
-    (dict(a=(50, float("nan"), 100), alpha=(0, 0, 0)), "finite"),
+    (dict(a=(50, float("nan"), 100), alpha=(0, 0, 0)), "finite and |a| <= 1e+06 mm; row 2 has a = nan"),
     (dict(a=(50, 100, 100), alpha=(0, float("inf"), 0)), "finite"),
-    (dict(a=(50, -100, 100), alpha=(0, 0, 0)), ">= 0"),
-    (dict(a=(50, 100, 100), alpha=(0, 4.0, 0)), "[-pi, pi]"),
+    (dict(a=(50, 100, 100), alpha=(0, 0, 0), convention="craig"), "convention must be one of 'standard', 'modified'"),
+    (dict(a=(50, 100, 100), alpha=(0, 0, 0), offset=(0, 0, 7.0)), "in [-pi, pi] rad; row 3 has offset = 7.0"),
+    (dict(a=(50, 100, 100), alpha=(0, 0, 0), offset=(0, 0)), "got 3 rows of a and 2 of offset"),
+    (dict(a=(50, 100, 100), alpha=(0, 0, 0), tool=(100, 0)), "tool is for the modified convention"),
+    (dict(a=(50, 100, 100), alpha=(0, 4.0, 0)), "[-pi, pi] rad; row 2 has alpha = 4.0"),
     (dict(a=(), alpha=()), "at least one joint"),
     (dict(a=("x", 1, 2), alpha=(0, 0, 0)), "real numbers"),
 ])
@@ -68,6 +88,13 @@ def test_dhtable_is_frozen_and_hashable():
     with pytest.raises(AttributeError):
         hu.LEG.a = (1, 2, 3)
     assert hash(hu.LEG) == hash(hu.DHTable(a=[50, 100, 100], alpha=[-math.pi / 2, 0, 0]))
+
+
+def test_dhtable_accepts_signed_lengths_and_prints_only_what_is_not_default():
+    ur = hu.DHTable(a=(0, -425, -392.25), alpha=(math.pi / 2, 0, 0), d=(89.2, 0, 0))   # a 6-axis arm's first rows
+    assert ur.a == (0.0, -425.0, -392.25)
+    assert repr(hu.LEG) == "DHTable(a=(50.0, 100.0, 100.0), alpha=(-1.5707963267948966, 0.0, 0.0), d=(0.0, 0.0, 0.0))"
+    assert repr(as_modified(hu.LEG)).endswith(", convention='modified', tool=(100.0, 0.0))")
 
 
 # ------------------------------------------------------------------- symbolic
@@ -124,11 +151,12 @@ def test_fk_and_jacobian_match_the_symbolic_matrices_evaluated_by_sympy(rng_seed
         np.testing.assert_allclose(hu.jacobian(q), np.array(J.evalf(subs=subs), float), atol=1e-9)
 
 
-def test_fk_and_jacobian_match_an_independent_numpy_dh_chain_for_random_tables(rng_seed):
-    # 1e-9 mm: both are double-precision evaluations of the same products, at lengths ~100 mm
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+def test_fk_and_jacobian_match_an_independent_numpy_dh_chain_for_random_tables(rng_seed, convention):
+    # 1e-9 mm: both are double-precision evaluations of the same products, at lengths ~100 mm (rounding ~1e-13 mm)
     rng = np.random.default_rng(rng_seed)
-    for _ in range(6):
-        table = random_table(rng, n=int(rng.integers(1, 5)))
+    for _ in range(5):
+        table = random_table(rng, n=int(rng.integers(1, 5)), convention=convention)
         qs = rng.uniform(-math.pi, math.pi, (20, table.n))
         got_frames, got_J = hu.frames(qs, table), hu.jacobian(qs, table)
         for k, q in enumerate(qs):
@@ -236,6 +264,69 @@ def test_ik_names_the_first_unreachable_target_in_a_batch():
         hu.ik(p)
 
 
+def test_standard_and_modified_tables_of_the_same_leg_give_the_same_foot_and_jacobian(rng_seed):
+    # symbolically (the same symbols a_i, d_i in both: the difference simplifies to 0) and numerically for random
+    # legs with offsets and signed lengths: both are the same product of the same elementary moves, regrouped
+    # (Rx Tx commute), so they agree to rounding, ~1e-13 mm at these lengths; 1e-9 mm is far from any wrong term
+    std, mod = hu.symbolic_transforms(), hu.symbolic_transforms(as_modified(hu.LEG))
+    assert len(mod) == 4 and hu.trig_simplify(mod[-1] - std[-1]) == sp.zeros(4)
+    assert hu.trig_simplify(hu.symbolic_jacobian(as_modified(hu.LEG)) - hu.symbolic_jacobian()) == sp.zeros(6, 3)
+    rng = np.random.default_rng(rng_seed)
+    for _ in range(4):
+        table = random_table(rng, n=int(rng.integers(1, 5)))
+        q = rng.uniform(-math.pi, math.pi, (50, table.n))
+        np.testing.assert_allclose(hu.fk(q, as_modified(table)), hu.fk(q, table), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(hu.jacobian(q, as_modified(table)), hu.jacobian(q, table), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(hu.frames(q, as_modified(table))[:, -1], hu.frames(q, table)[:, -1], atol=1e-9)
+
+
+def seed_geometry(rng, convention):
+    """A random leg with the seed's twists (alpha1 = +-pi/2), signed lengths, d1 and joint offsets."""
+    a, sign = rng.uniform(20, 150, 3) * rng.choice([-1, 1], 3), rng.choice([-1, 1])
+    table = hu.DHTable(a=a, alpha=(sign * math.pi / 2, 0, rng.uniform(-3, 3)), d=(rng.uniform(-80, 80), 0, 0),
+                       offset=rng.uniform(-math.pi, math.pi, 3))
+    return table if convention == "standard" else as_modified(table)
+
+
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+def test_ik_inverts_fk_for_the_seed_geometry_with_offsets_signed_lengths_and_either_convention(rng_seed, convention):
+    # fk rounds p by ~1e-13 mm at these lengths; the closed form magnifies it by at most ~1 / sin(theta3) (kept
+    # >= sin 0.02 = 0.02 here) and 1 / reach: ~1e-11 mm; 1e-9 mm is far below a wrong sign (mm-sized)
+    rng = np.random.default_rng(rng_seed)
+    for _ in range(6):
+        table = seed_geometry(rng, convention)
+        _, (a1, a2, a3), sin_alpha1, _ = hu._ik_geometry(table)
+        theta = rng.uniform([-math.pi, -math.pi, 0.02], [math.pi, math.pi, math.pi - 0.02], (600, 3))
+        theta[::2, 2] *= -1
+        ahead = np.sign(a1) * (a1 + a2 * np.cos(theta[:, 1]) + a3 * np.cos(theta[:, 1] + theta[:, 2])) > 1.0
+        p = hu.fk(theta[ahead] - table.offset, table)                 # joint 1 turns the coxa toward the foot
+        for knee, sign in (("up", 1), ("down", -1)):
+            q = hu.ik(p, table, knee=knee)
+            np.testing.assert_allclose(hu.fk(q, table), p, rtol=0, atol=1e-9)
+            # the knee's side is physical: the knee above the line joint 2 -> foot ("up"), in the vertical plane
+            F = hu.frames(q, table)
+            k = table.convention == "modified"                       # joint 2, knee and foot origins
+            j2, knee_p, foot = F[:, 1 + k, :3, 3], F[:, 2 + k, :3, 3], F[:, -1, :3, 3]
+            out = foot[:, :2] / np.linalg.norm(foot[:, :2], axis=1, keepdims=True)   # horizontal, hip to foot
+            r = lambda v: np.sum(v[:, :2] * out, axis=1)                             # noqa: E731
+            cross = r(foot - j2) * (knee_p - j2)[:, 2] - (foot - j2)[:, 2] * r(knee_p - j2)
+            assert np.all(sign * cross > 0), (table, knee)
+
+
+@pytest.mark.parametrize("table, condition", [
+    (hu.DHTable(a=(50, 100, 100), alpha=(0, 0, 0)), "alpha1 = -pi/2 or pi/2"),
+    (hu.DHTable(a=(50, 100, 100), alpha=(-math.pi / 2, 0.1, 0)), "alpha2 = 0"),
+    (hu.DHTable(a=(50, 100, 100), alpha=(-math.pi / 2, 0, 0), d=(0, 10, 0)), "d2 = d3 = 0"),
+    (hu.DHTable(a=(50, 0, 100), alpha=(-math.pi / 2, 0, 0)), "a2 != 0, a3 != 0"),
+    (hu.DHTable(a=(50, 100), alpha=(-math.pi / 2, 0)), "3 joints"),
+    (hu.DHTable(a=(10, 50, 100), alpha=(0, -math.pi / 2, 0), convention="modified", tool=(100, 0)), "a0 = alpha0 = 0"),
+])
+def test_ik_names_the_condition_a_table_without_the_closed_form_breaks(table, condition):
+    with pytest.raises(ValueError, match=r"^ik: the closed form needs the seed's geometry: .*" + re.escape(condition)
+                       + r".*Solve this leg numerically"):
+        hu.ik([150, 0, -100], table)
+
+
 def test_ik_rejects_unknown_knee_and_tables_without_a_closed_form():
     with pytest.raises(ValueError, match="knee must be one of 'up', 'down'"):
         hu.ik([150, 0, -100], knee="sideways")
@@ -251,3 +342,11 @@ def test_half_angle_sine_and_cosine_equal_numpy_to_rounding(rng_seed):
     np.testing.assert_allclose(hu._half_angle_sin(x), np.sin(x), rtol=0, atol=2e-15)
     np.testing.assert_allclose(hu._half_angle_cos(x), np.cos(x), rtol=0, atol=2e-15)
     assert hu._half_angle_sin(0.3) == math.sin(0.3) and hu._half_angle_cos(0.3) == math.cos(0.3)
+
+
+def test_the_dynamics_refuse_the_tables_they_do_not_model_yet():
+    # notebook 08's derivation turns frame i-1 by q_i (standard, no offset): a modified or offset table is refused
+    # with a clear error instead of a silently wrong M, C, g
+    for table in (as_modified(hu.LEG), hu.DHTable(a=hu.LEG.a, alpha=hu.LEG.alpha, offset=(0, 0.1, 0))):
+        with pytest.raises(ValueError, match=r"^dynamics: the dynamics need a standard table without joint offsets"):
+            hu.dynamics([0, 0, 0], [0, 0, 0], table=table)

@@ -66,8 +66,8 @@ def environment(copy, home):
 
 
 def make(copy, *args):
-    """`make -o venv ARGS` in the classroom copy (-o venv: the venv is used as it is, never rebuilt or re-pointed)."""
-    return subprocess.run(["make", "-o", "venv", *args], cwd=copy, env=environment(copy, copy.parent / "home"),
+    """`make -o venv -o test-venv ARGS` in the classroom copy (the venv is used as it is, never rebuilt or re-pointed)."""
+    return subprocess.run(["make", "-o", "venv", "-o", "test-venv", *args], cwd=copy, env=environment(copy, copy.parent / "home"),
                           capture_output=True, text=True, timeout=600)
 
 
@@ -245,10 +245,13 @@ def test_make_site_publishes_the_course_and_not_a_students_notebook(classroom):
         (copy / "build" / name).write_text("<!DOCTYPE html><title>animation</title>")
     done = make(copy, "site")
     assert done.returncode == 0, done.stdout + done.stderr
-    pages = sorted(p.name for p in (copy / "build" / "site").glob("*.html"))
-    assert pages == sorted([f"{Path(n).stem}.html" for n in course.COURSE] + ["index.html", *EXPORTS])
-    index = (copy / "build" / "site" / "index.html").read_text(encoding="utf-8")
-    assert "Copy1" not in index and "Untitled" not in index
+    site = copy / "build" / "site"
+    pages = sorted(p.name for p in site.glob("*.html"))
+    assert pages == sorted([f"{Path(n).stem}.html" for n in course.COURSE] +
+                           ["index.html", "search.html", "genindex.html", *EXPORTS])
+    assert sorted(p.name for p in (site / "_sources").glob("*.ipynb")) == sorted(course.COURSE)
+    text = " ".join(p.read_text(encoding="utf-8") for p in [*site.glob("*.html"), site / "searchindex.js"])
+    assert "Copy1" not in text and "Untitled" not in text and "half-done" not in text
     assert_untouched(copy, student)
 
 
@@ -329,3 +332,119 @@ def test_chromium_writes_nothing_in_the_home_folder(tmp_path):
     assert done.returncode == 0, done.stderr
     assert home_contents(home) == []
     assert any(chromium_home.rglob("*"))            # what it writes besides its profile went there instead
+
+
+# ---------------------------------------------------------------- make lab: the student's copies, a quiet start
+
+def git(repo, *args):
+    return subprocess.run(["git", "-c", "user.name=hexleg tests", "-c", "user.email=tests@invalid",
+                           "-c", "commit.gpgsign=false", *args], cwd=repo, check=True, capture_output=True,
+                          text=True).stdout
+
+
+def test_students_copies_never_block_git_pull_and_take_course_updates(tmp_path):
+    upstream = course_copy(tmp_path / "upstream")          # the course as published
+    student = tmp_path / "student"
+    git(tmp_path, "clone", "-q", str(upstream), str(student))
+    run = [sys.executable, str(student / "tests" / "tools" / "workspace.py")]
+    done = subprocess.run(run, cwd=student, capture_output=True, text=True, check=True)
+    mywork = student / ".mywork" / "notebooks"
+    assert sorted(p.name for p in mywork.glob("*.ipynb")) == sorted(course.COURSE)
+    assert f".mywork/notebooks/{course.COURSE[0]}: copied from the course" in done.stdout
+    # the student works on two copies and saves a notebook of their own
+    edited = {name: mywork / name for name in course.COURSE[1:3]}
+    for path in edited.values():
+        nb = nbformat.read(path, as_version=4)
+        nb.cells.append(notebook_with_output('print("mine")', "mine\n").cells[0])
+        nbformat.write(nb, path)
+    nbformat.write(notebook_with_output("1 + 1", "2"), mywork / "Untitled.ipynb")
+    theirs = {p.name: p.read_bytes() for p in mywork.glob("*.ipynb")}
+    assert git(student, "status", "--porcelain") == ""      # nothing of theirs is in git's way
+    # the course moves on: a new version of the first (untouched) and the second (edited) copy's notebooks
+    for name in course.COURSE[:2]:
+        path = upstream / "notebooks" / name
+        nb = nbformat.read(path, as_version=4)
+        nb.cells.append(nbformat.v4.new_markdown_cell("A new paragraph of the course."))
+        nbformat.write(nb, path)
+    git(upstream, "commit", "-qam", "the next version of the course")
+    git(student, "pull", "-q", "--ff-only")                  # never blocked
+    done = subprocess.run(run, cwd=student, capture_output=True, text=True, check=True)
+    new_first = (upstream / "notebooks" / course.COURSE[0]).read_bytes()
+    assert (mywork / course.COURSE[0]).read_bytes() == new_first           # untouched copy: updated
+    assert f".mywork/notebooks/{course.COURSE[0]}: updated from the course" in done.stdout
+    second = Path(course.COURSE[1])
+    assert (mywork / second.name).read_bytes() == theirs[second.name]      # the student's: kept ...
+    assert (mywork / f"{second.stem}.new.ipynb").read_bytes() == (upstream / "notebooks" / second).read_bytes()
+    assert f"{second.stem}.new.ipynb beside it" in done.stderr             # ... the new version beside it
+    for name in [course.COURSE[2], "Untitled.ipynb"]:
+        assert (mywork / name).read_bytes() == theirs[name]
+    assert git(student, "status", "--porcelain") == ""
+
+
+def test_make_lab_starts_quietly_and_opens_every_copy_unmodified(classroom, browser, tmp_path):
+    from browser_support import free_port, wait_for_lab
+    copy, student = classroom
+    port = free_port()
+    token, log = uuid.uuid4().hex, tmp_path / "lab.log"
+    settings = tmp_path / "settings" / "@jupyterlab" / "notebook-extension"
+    settings.mkdir(parents=True)
+    (settings / "tracker.jupyterlab-settings").write_text(json.dumps({"windowingMode": "none"}))
+    # a JupyterLab and its kernels write in a person's home folder (runtime files, keys, IPython's profile): here
+    # a home of this test's own, so the classroom's stays empty for the other tests
+    (tmp_path / "home").mkdir()
+    env = dict(environment(copy, tmp_path / "home"), JUPYTERLAB_SETTINGS_DIR=str(tmp_path / "settings"),
+               JUPYTERLAB_WORKSPACES_DIR=str(tmp_path / "workspaces"), JUPYTER_RUNTIME_DIR=str(tmp_path / "rt"),
+               JUPYTER_DATA_DIR=str(tmp_path / "data"))
+    args = (f"LAB_ARGS=--no-browser --ServerApp.port={port} --ServerApp.port_retries=0 "
+            f"--IdentityProvider.token={token} --LabApp.expose_app_in_browser=True")
+    with open(log, "w") as out:
+        lab = subprocess.Popen(["make", "-o", "venv", "-o", "test-venv", "lab", args], cwd=copy, env=env,
+                               stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    base = f"http://127.0.0.1:{port}"
+    mywork = copy / ".mywork" / "notebooks"
+    try:
+        wait_for_lab(base, token, lab, log)
+        before = {p.name: p.read_bytes() for p in mywork.glob("*.ipynb")}
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        requests = []
+        page.on("request", lambda r: requests.append(r.url))
+        page.goto(f"{base}/lab?token={token}")
+        page.wait_for_function("() => window.jupyterapp && window.jupyterapp.started", timeout=60_000)
+        page.wait_for_function("() => window.jupyterapp.started.then(() => true)", timeout=60_000)
+        for name in course.COURSE:                       # each copy opened, rendered, left clean, closed
+            page.evaluate("name => window.jupyterapp.commands.execute('docmanager:open', {path: name})", name)
+            page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=60_000)
+            page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=60_000)
+            # 1 s more: closing while the kernel's websocket is still being set up makes jupyter-server 2.21.2
+            # log an "Uncaught exception" (its handler's on_close runs before select_subprotocol)
+            page.wait_for_timeout(1000)
+            assert page.locator(".lm-TabBar-tab.jp-mod-dirty").count() == 0, name
+            page.evaluate("() => window.jupyterapp.commands.execute('application:close-all')")
+            page.wait_for_selector(".jp-NotebookPanel", state="detached", timeout=30_000)
+        toasts = page.locator(".Toastify__toast").all_inner_texts()
+        page.close()
+        after = {p.name: p.read_bytes() for p in mywork.glob("*.ipynb")}
+    finally:
+        os.killpg(lab.pid, 15)                           # make and the JupyterLab it started (and its kernels)
+        try:
+            lab.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(lab.pid, 9)
+            lab.wait()
+    text = log.read_text()
+    assert toasts == [], toasts                           # no news question, no update notice
+    assert after == before                                # opening a notebook changes nothing on disk
+    assert sorted(before) == sorted(course.COURSE)        # make lab opened the student's copies
+    # nothing leaves the machine (the committed viewer outputs of 06-08 name a kernel's server on 127.0.0.1)
+    assert [u for u in requests if not u.startswith((base, "data:", "blob:", "http://127.0.0.1:"))] == []
+    assert "Kernel started" in text                       # the notebooks' kernels did start ...
+    server = [line for line in text.splitlines() if not line.startswith((".venv/bin/", "touch "))]   # make's echo
+    # one warning is left, once per server: jupyter-server 2.21.2 hands Tornado 6.5 a ping timeout in ms that
+    # Tornado compares with its interval ("The websocket_ping_timeout (90000) cannot be longer than ..."), for any
+    # setting but one that would close live connections; it is upstream's, and named here so no other hides
+    known = "cannot be longer than the websocket_ping_interval"
+    noisy = [line for line in server if re.search(r"WARNING|\[W |\[E |pypi|news|Checking for|npm", line)
+             and known not in line]
+    assert noisy == [], noisy                             # ... and nothing asked a student to ignore it
+    for name, data in student.items():                    # the student's own notebooks in notebooks/: as they were
+        assert (copy / "notebooks" / name).read_bytes() == data

@@ -484,3 +484,15 @@ def test_leg_step_drives_any_step_of_step_path_to_rk4_accuracy():
     assert errors[1e-3] < 1e-9
     w_swing = 2 * math.pi / (0.5 * path["period"])
     assert abs(errors[5e-3] / errors[1e-3] / 5 ** 4 - 1) <= 2 * w_swing * 4e-3
+
+
+def test_dls_damping_is_the_same_for_the_leg_in_either_convention_and_sign():
+    """The damping reads the leg's lengths, not a convention's rows: the seed written in Craig's convention (its
+    a_i one row later, the tibia as the tool) damps exactly as the standard table, at the straight knee, near it
+    and away from it. Both tables give the same J_v to rounding (tests/test_kinematics.py), so lam agrees to
+    rounding of w / w0 (1e-12 of lam0). Seen to fail: with table.a unpacked as (a1, a2, a3), the modified table's
+    w0 came out 0.3 of the standard's and lam differed by up to 4.5 mm."""
+    modified = hu.DHTable(a=(0.0, 50.0, 100.0), alpha=(0.0, -math.pi / 2, 0.0), convention="modified",
+                          tool=(100.0, 0.0))
+    q = np.array([[0.0, 0.0, 0.0], [0.2, 0.3, 0.02], [0.1, -0.4, 0.3], [0.0, 0.0, math.pi / 2]])   # rad
+    np.testing.assert_allclose(hu.dls_damping(q, table=modified), hu.dls_damping(q), rtol=0, atol=1e-11)

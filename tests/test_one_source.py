@@ -50,3 +50,13 @@ def test_every_public_name_is_used_by_a_notebook_or_another_public_name():
     unused = [name for name in hu.__all__
               if not re.search(rf"\bhu\.{name}\b", code) and not used_inside.get(name)]
     assert unused == [], f"public but used by no notebook and no other public name: {unused}"
+
+
+def test_every_course_notebook_names_the_same_kernel():
+    """One kernelspec: a notebook whose kernelspec differs from the others' is marked modified when opened.
+
+    Seen to fail: notebook 05 given {"name": "python3", "display_name": "Python 3"} (as it once had)."""
+    specs = {path.name: json.loads(path.read_text())["metadata"].get("kernelspec")
+             for path in course.course_notebooks()}
+    assert len({json.dumps(spec, sort_keys=True) for spec in specs.values()}) == 1, specs
+    assert next(iter(specs.values()))["name"] == "python3"

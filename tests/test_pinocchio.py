@@ -23,15 +23,44 @@ N_TABLES = 16        # each new table costs ~0.1-0.4 s of sympy lambdify in hu.f
 N_CONFIGS = 20
 
 
-def random_table(rng):
+def random_table(rng, convention="standard"):
+    """Signed lengths, joint offsets, either convention (a modified table ends in a random tool)."""
     n = int(rng.integers(1, 5))
-    a = rng.uniform(0, 150, n)
+    a = rng.uniform(-150, 150, n)
     d = rng.uniform(-100, 100, n)
     # some rows with a = 0 or d = 0 exactly: the special cases of the mapping
     a[rng.random(n) < 0.2] = 0.0
     d[rng.random(n) < 0.3] = 0.0
     d[a == 0] = np.where(d[a == 0] == 0, 40.0, d[a == 0])   # a = d = 0 has no solid (tested below)
-    return hu.DHTable(a=a, alpha=rng.uniform(-math.pi, math.pi, n), d=d)
+    tool = (rng.uniform(-150, 150), rng.uniform(-math.pi, math.pi)) if convention == "modified" else (0, 0)
+    if convention == "modified":
+        d[0], a[0] = 0.0, 0.0                     # frame 0 on joint 1; a tube from o_1 to o_2 needs a1 or d2
+        a[1:][a[1:] == 0] = 30.0
+    return hu.DHTable(a=a, alpha=rng.uniform(-math.pi, math.pi, n), d=d, offset=rng.uniform(-math.pi, math.pi, n),
+                      convention=convention, tool=tool)
+
+
+def pin_chain(table):
+    """An independent Pinocchio model of the DH chain, from the convention's elementary moves (no masses):
+    the helper is not asked how to split A_i. Frames "frame0".."frame{n}" and "foot"."""
+    def se3(R, p=(0, 0, 0)):
+        return pin.SE3(R, np.array(p, float) * hu.MM_TO_M)
+    rx, rz = (lambda t: pin.utils.rotate("x", t)), (lambda t: pin.utils.rotate("z", t))
+    model, placement, frames = pin.Model(), pin.SE3.Identity(), [("frame0", 0, pin.SE3.Identity())]
+    for i, (a, al, d, off) in enumerate(zip(table.a, table.alpha, table.d, table.offset)):
+        if table.convention == "standard":   # A_i = Rz(q + off) Tz(d) Tx(a) Rx(al): joint at frame i-1
+            before, after = se3(rz(off)), se3(np.eye(3), (0, 0, d)) * se3(np.eye(3), (a, 0, 0)) * se3(rx(al))
+        else:                                # A_i = Rx(al) Tx(a) Rz(q + off) Tz(d): joint at frame i
+            before, after = se3(rx(al)) * se3(np.eye(3), (a, 0, 0)) * se3(rz(off)) * se3(np.eye(3), (0, 0, d)), \
+                pin.SE3.Identity()
+        j = model.addJoint(i, pin.JointModelRZ(), placement * before, f"j{i + 1}")
+        frames.append((f"frame{i + 1}", j, after))
+        placement = after
+    tool = se3(np.eye(3), (table.tool[0], 0, 0)) * se3(rx(table.tool[1]))
+    frames.append(("foot", table.n, placement * tool))
+    for name, j, M in frames:
+        model.addFrame(pin.Frame(name, j, 0, M, pin.FrameType.OP_FRAME))
+    return model
 
 
 def pin_foot(model, data, foot, q):
@@ -49,7 +78,26 @@ def pin_foot(model, data, foot, q):
 @pytest.fixture(scope="module")
 def tables(rng_seed):
     rng = np.random.default_rng(rng_seed)
-    return [hu.LEG] + [random_table(rng) for _ in range(N_TABLES)]
+    return [hu.LEG] + [random_table(rng, ("standard", "modified")[k % 2]) for k in range(N_TABLES)]
+
+
+def test_helper_and_an_independent_pinocchio_chain_agree_for_random_tables_of_both_conventions(tables, rng_seed):
+    # the issue's check: random tables, both conventions, offsets and signed lengths, against a Pinocchio model
+    # built here from the convention's moves; TOL_MM: rounding of <= 5 products of lengths <= ~600 mm, ~1e-13 mm
+    rng = np.random.default_rng(rng_seed + 7)
+    assert {t.convention for t in tables} == {"standard", "modified"}
+    for table in tables:
+        model, ours = pin_chain(table), hu.pinocchio_model(table)
+        data, data_ours, foot = model.createData(), ours[0].createData(), model.getFrameId("foot")
+        for q in rng.uniform(-math.pi, math.pi, (N_CONFIGS, table.n)):
+            J = pin.computeFrameJacobian(model, data, q, foot, pin.LOCAL_WORLD_ALIGNED).reshape(6, table.n).copy()
+            pin.updateFramePlacements(model, data)
+            pin.framesForwardKinematics(ours[0], data_ours, q)
+            for M in (data.oMf[foot], data_ours.oMf[ours[1]]):
+                np.testing.assert_allclose(M.translation / hu.MM_TO_M, hu.fk(q, table), rtol=0, atol=TOL_MM)
+                np.testing.assert_allclose(M.rotation, hu.frames(q, table)[-1, :3, :3], rtol=0, atol=TOL_ROT)
+            J[:3] /= hu.MM_TO_M
+            np.testing.assert_allclose(J, hu.jacobian(q, table), rtol=0, atol=TOL_MM)
 
 
 def test_pinocchio_model_matches_helper_frames_fk_and_jacobian_for_random_tables(tables, rng_seed):
@@ -58,7 +106,7 @@ def test_pinocchio_model_matches_helper_frames_fk_and_jacobian_for_random_tables
         model, foot = hu.pinocchio_model(table)
         data = model.createData()
         Q = rng.uniform(-math.pi, math.pi, (N_CONFIGS, table.n))
-        T_hu, p_hu, J_hu = hu.frames(Q, table), hu.fk(Q, table), hu.jacobian(Q, table)
+        T_hu, p_hu, J_hu = hu.frames(Q, table)[:, :table.n + 1], hu.fk(Q, table), hu.jacobian(Q, table)   # frames 0..n
         for k, q in enumerate(Q):
             T, J = pin_foot(model, data, foot, q)
             np.testing.assert_allclose(T[:, :3, :3], T_hu[k, :, :3, :3], rtol=0, atol=TOL_ROT, err_msg=str(table))
@@ -80,7 +128,8 @@ def test_foot_frame_is_dh_frame_n_and_named_foot():
     np.testing.assert_allclose(data.oMf[foot].translation / hu.MM_TO_M, hu.fk(q), rtol=0, atol=TOL_MM)
 
 
-def test_link_inertias_equal_outer_minus_inner_cylinder(tables):
+def test_link_inertias_equal_outer_minus_inner_cylinder(tables):   # standard tables: the tube along (a, 0, d)
+    tables = [t for t in tables if t.convention == "standard"]
     # second way: a tube is a solid cylinder minus its bore (pin.Inertia.FromCylinder, along z),
     # turned so that z runs along the tube and moved to its midpoint
     for table in tables:
@@ -99,7 +148,7 @@ def test_link_inertias_equal_outer_minus_inner_cylinder(tables):
             np.testing.assert_allclose(model.inertias[i + 1].matrix(), expected, rtol=0, atol=1e-12 * scale)
 
 
-@pytest.mark.parametrize("which", [0, 1, 2, 3])
+@pytest.mark.parametrize("which", [0, 1, 2, 3, 4])   # the seed's leg, standard and modified tables
 def test_urdf_round_trip_gives_same_kinematics_and_inertias(tables, which, rng_seed):
     table = tables[which]
     model, foot = hu.pinocchio_model(table)
@@ -146,7 +195,7 @@ def test_urdf_is_well_formed_xml_with_a_chain_ending_in_foot():
 
 
 def test_bad_tables_get_clear_errors():
-    with pytest.raises(ValueError, match=r"row 2 has a = d = 0.*hypot\(a_i, d_i\) > 0"):
+    with pytest.raises(ValueError, match=r"row 2 has a = d = 0.*has no length for its tube"):
         hu.pinocchio_model(hu.DHTable(a=(50, 0, 100), alpha=(0, 0, 0)))
     with pytest.raises(ValueError, match=r"row 1 has a = d = 0"):
         hu.to_urdf(hu.DHTable(a=(0,), alpha=(0.5,)))
@@ -156,8 +205,8 @@ def test_bad_tables_get_clear_errors():
         hu.pinocchio_model((50, 100, 100))
     with pytest.raises(ValueError, match="must be finite"):
         hu.pinocchio_model(hu.DHTable(a=(50, float("nan")), alpha=(0, 0)))
-    with pytest.raises(ValueError, match="must be >= 0"):
-        hu.to_urdf(hu.DHTable(a=(50, -100), alpha=(0, 0)))
+    with pytest.raises(ValueError, match=r"a_1 = d_2 = 0, so link .link1. has no length"):   # Craig: a_1, d_2
+        hu.to_urdf(hu.DHTable(a=(0, 0), alpha=(0, 0), d=(10, 0), convention="modified", tool=(50, 0)))
 
 
 def test_zero_a_with_offset_d_is_a_valid_link():

@@ -147,9 +147,9 @@ def test_animation_keyframes_are_the_leg_frames_in_metres(recorded):
     vis, commands = recorded
     t, q, p = hu.leg_step()
     q_anim = q[::50]
-    anim = hu.animate(vis, {"leg": q_anim}, fps=20, repetitions=3)
+    anim = hu.animate(vis, {"leg": q_anim}, fps=20)
     sent = last(commands, "set_animation", "")
-    assert sent["options"] == {"play": True, "repetitions": 3}
+    assert sent["options"] == {"play": True, "repetitions": 1000}
     T = hu.frames(q_anim)
     by_path = {a["path"]: a["clip"] for a in sent["animations"]}
     assert sorted(by_path) == [f"/meshcat/leg/frame{k}" for k in (1, 2, 3)]

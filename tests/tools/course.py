@@ -32,6 +32,9 @@ COURSE = (
     "06-meshcat-animation.ipynb",
     "07-hexapod-tripod-gait.ipynb",
     "08-leg-dynamics.ipynb",
+    "09-hexapod-physics.ipynb",
+    "10-velocity-force-and-screws.ipynb",
+    "11-numerical-ik.ipynb",
 )
 
 

@@ -16,6 +16,7 @@ EXPORTS = {   # the file in build/ -> the notebook that writes it
     "leg-step.html": "06-meshcat-animation.ipynb",
     "hexapod-tripod.html": "07-hexapod-tripod-gait.ipynb",
     "leg-dynamics.html": "08-leg-dynamics.ipynb",
+    "hexapod-physics.html": "09-hexapod-physics.ipynb",
 }
 
 

@@ -157,6 +157,23 @@ def refusals(paths, force):
     return lines
 
 
+def coalesce_streams(nb):
+    """Merge each cell's consecutive stream outputs of one name (stdout, stderr) into one, as nbval compares
+    them: how a kernel splits a cell's prints into messages depends on timing, and must not make a second run
+    of an unchanged notebook differ from the first."""
+    for cell in nb.cells:
+        merged = []
+        for out in cell.get("outputs", []):
+            if merged and out.output_type == "stream" and merged[-1].output_type == "stream" \
+                    and merged[-1].name == out.name:
+                merged[-1].text += out.text
+            else:
+                merged.append(out)
+        if "outputs" in cell:
+            cell.outputs = merged
+    return nb
+
+
 def _shown(path):
     try:
         return Path(path).resolve().relative_to(course.REPO).as_posix()
@@ -178,7 +195,7 @@ def run(path):
     if done.returncode != 0:
         raise SystemExit(f"make notebooks: {_shown(path)} did not run to the end (nbconvert's message above); "
                          "it is left as it was")
-    nb = stable_widget_ids(nbformat.read(executed, as_version=4), path.name)
+    nb = stable_widget_ids(coalesce_streams(nbformat.read(executed, as_version=4)), path.name)
     text = nbformat.writes(nb, version=4)
     text += "" if text.endswith("\n") else "\n"                 # as nbconvert writes it
     if path.read_bytes() != before:
