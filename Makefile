@@ -34,15 +34,16 @@ $(TEST_STAMP): $(STAMP) tests/requirements.txt
 venv: $(STAMP)
 	@echo "$(CURDIR)" > "$(PURELIB)/hexleg.pth"
 
-test-venv: venv $(TEST_STAMP)
-
 # JupyterLab refuses to run as root unless told to (containers, CI machines).
 ALLOW_ROOT = $(if $(filter 0,$(shell id -u)),--allow-root)
 # A quiet start: no news or update check, no PyPI extension manager, no search for language servers (npm), and
 # kernels whose TCP sockets are encrypted (CurveZMQ): ipykernel warns at every kernel start when they are not.
 LAB_QUIET = --LabApp.news_url=None \
   --LabApp.check_for_updates_class=jupyterlab.handlers.announcements.NeverCheckForUpdate \
-  --LabApp.extension_manager=readonly --LanguageServerManager.autodetect=False --KernelManager.transport_encryption=auto
+  --LabApp.extension_manager=readonly --LanguageServerManager.autodetect=False --KernelManager.transport_encryption=auto \
+  --ServerApp.tornado_settings='{"ws_ping_timeout": 30000}'
+# (the last: jupyter-server 2.21.2 hands Tornado 6.5 its kernel websockets' ping timeout as 3 intervals, which
+# Tornado refuses with a warning and cuts to one interval; giving it that one interval says the same, quietly)
 LAB_ARGS ?=
 # ... and no "Would you like to receive official Jupyter news?" toast: its plugin disabled in the venv
 LAB_PAGE_CONFIG := $(VENV)/etc/jupyter/labconfig/page_config.json
@@ -50,6 +51,9 @@ LAB_PAGE_CONFIG := $(VENV)/etc/jupyter/labconfig/page_config.json
 $(LAB_PAGE_CONFIG): $(STAMP)
 	$(BIN)/jupyter labextension disable --level=sys_prefix "@jupyterlab/apputils-extension:announcements"
 	touch $@
+
+# the tests' venv; the quiet-lab test runs `make lab`, so the page config is made here, not by that test
+test-venv: venv $(TEST_STAMP) $(LAB_PAGE_CONFIG)
 
 # JupyterLab opens the student's working copies in .mywork/notebooks/ (made or brought up to date first,
 # tests/tools/workspace.py), never the course's own files, so `git pull` always brings the next version.

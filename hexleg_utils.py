@@ -1337,7 +1337,10 @@ def leg_solid_poses(table=LEG):
     >>> [(k, name, round(length)) for k, name, _, _, length in leg_solid_poses()][:3]
     [(1, 'coxa', 50), (2, 'femur', 100), (3, 'tibia', 100)]
     """
-    T0 = frames(np.zeros(_check_table(table, "leg_solid_poses").n), table)
+    if _check_table(table, "leg_solid_poses").convention != "standard":   # link i in frame i: Spong's frames
+        raise ValueError("leg_solid_poses: the solids hang in standard (Spong) frames; write the leg as a standard "
+                         f"table (notebook 01, section 9, converts one); got convention {table.convention!r}")
+    T0 = frames(np.zeros(table.n), table)
     out = []
     for i, solid in enumerate(link_solids(table), start=1):
         p = (np.linalg.inv(T0[i]) @ T0[i - 1][:, 3])[:3]      # o_{i-1} in frame i, mm

@@ -202,6 +202,9 @@ CASES += [
     case("start_viewer", V, lambda c: hu.start_viewer(0), "timeout_s (s) must be finite and > 0", "got 0"),
     case("stop_viewer", T, lambda c: hu.stop_viewer(c.vis), "vis was not made by start_viewer", "Visualizer"),
     case("leg_solid_poses", T, lambda c: hu.leg_solid_poses("LEG"), "table must be a DHTable", "'LEG'"),
+    case("leg_solid_poses", V, lambda c: hu.leg_solid_poses(hu.DHTable(
+        a=(0, 50, 100), alpha=(0, -math.pi / 2, 0), convention="modified", tool=(100, 0))),
+        "solids hang in standard (Spong) frames", "'modified'"),
     case("add_leg", T, lambda c: hu.add_leg(None), "vis must be a meshcat.Visualizer", "None"),
     case("add_leg", T, lambda c: hu.add_leg(c.vis, name=5), "name a non-empty str", "5 (int)"),
     case("add_leg", V, lambda c: hu.add_leg(c.vis, mount=np.eye(3)), "mount must have shape (4, 4)", "(3, 3)"),

@@ -25,8 +25,9 @@ def dockerfile(tmp_path_factory):
     """The Dockerfile repo2docker would build from the repository (its stdout) and its log (stderr)."""
     repo2docker = Path(sys.executable).with_name("repo2docker")
     assert repo2docker.is_file(), "repo2docker missing: make test installs tests/requirements.txt"
-    done = subprocess.run([str(repo2docker), "--no-build", "--debug", str(REPO)], capture_output=True, text=True,
-                          timeout=120, cwd=tmp_path_factory.mktemp("r2d"))
+    # as BinderHub runs it: user jovyan, uid 1000 (repo2docker's default is the uid running it: root in CI)
+    done = subprocess.run([str(repo2docker), "--no-build", "--debug", "--user-id", "1000", "--user-name", "jovyan",
+                           str(REPO)], capture_output=True, text=True, timeout=120, cwd=tmp_path_factory.mktemp("r2d"))
     assert done.returncode == 0, done.stderr[-3000:]
     return done.stdout, done.stderr
 
@@ -48,7 +49,8 @@ def test_binder_builds_python_3_11_the_course_needs(dockerfile):
     stdout, stderr = dockerfile
     assert "python=3.11" in stderr
     # the conda lock file it copies in is the 3.11 one (its name escaped: "." -> "-2e", "-" -> "-2d")
-    assert "environment-2epy-2d3-2e11-2dlinux-2d64-2elock" in stdout
+    # (linux-64 on an x86_64 host, linux-aarch64 on an ARM one: repo2docker picks the host's)
+    assert re.search(r"environment-2epy-2d3-2e11-2dlinux-2d(64|aarch64)-2elock", stdout)
     assert sys.version_info[:2] == (3, 11)          # the venv the tests run in: the same Python as Binder's
 
 
@@ -58,7 +60,7 @@ def test_binder_installs_exactly_the_students_pinned_environment_then_runs_postb
     pip = [s for s in steps if "pip install" in s]
     assert pip == ['RUN ${KERNEL_PYTHON_PREFIX}/bin/pip install --no-cache-dir -r ".binder/requirements.txt"']
     # the install runs after the whole repository is copied in, so the -r ../environment.txt it follows is there
-    assert stdout.index("COPY --chown=0:0 src/ ${REPO_DIR}/") < stdout.index(pip[0][4:])
+    assert stdout.index("COPY --chown=1000:1000 src/ ${REPO_DIR}/") < stdout.index(pip[0][4:])
     assert steps.index(pip[0]) < steps.index("RUN ./.binder/postBuild")
     assert requirements(BINDER / "requirements.txt") == requirements(REPO / "environment.txt")
     assert all(re.fullmatch(r"[A-Za-z0-9_.-]+==[\w.]+", line) for line in requirements(REPO / "environment.txt"))

@@ -17,6 +17,8 @@ import shutil
 import socket
 import subprocess
 import sys
+import time
+import urllib.request
 import uuid
 from pathlib import Path
 
@@ -381,6 +383,13 @@ def test_students_copies_never_block_git_pull_and_take_course_updates(tmp_path):
     assert git(student, "status", "--porcelain") == ""
 
 
+def kernel_connected(base, token, kernel_id):
+    """Whether the JupyterLab at `base` counts a websocket connection to kernel `kernel_id`."""
+    request = urllib.request.Request(f"{base}/api/kernels/{kernel_id}", headers={"Authorization": f"token {token}"})
+    with urllib.request.urlopen(request, timeout=5) as reply:
+        return json.load(reply).get("connections", 0) >= 1
+
+
 def test_make_lab_starts_quietly_and_opens_every_copy_unmodified(classroom, browser, tmp_path):
     from browser_support import free_port, wait_for_lab
     copy, student = classroom
@@ -415,9 +424,14 @@ def test_make_lab_starts_quietly_and_opens_every_copy_unmodified(classroom, brow
             page.evaluate("name => window.jupyterapp.commands.execute('docmanager:open', {path: name})", name)
             page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=60_000)
             page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=60_000)
-            # 1 s more: closing while the kernel's websocket is still being set up makes jupyter-server 2.21.2
-            # log an "Uncaught exception" (its handler's on_close runs before select_subprotocol)
-            page.wait_for_timeout(1000)
+            # closing while the kernel's websocket is still being set up makes jupyter-server 2.21.2 log an
+            # "Uncaught exception" (its handler's on_close runs before select_subprotocol): wait until the server
+            # counts the connection of every kernel, however loaded the machine
+            kernel = page.wait_for_function("() => window.jupyterapp.shell.currentWidget?.sessionContext?.session"
+                                            "?.kernel?.id", timeout=60_000).json_value()
+            deadline = time.monotonic() + 60
+            while not kernel_connected(base, token, kernel) and time.monotonic() < deadline:
+                time.sleep(0.1)
             assert page.locator(".lm-TabBar-tab.jp-mod-dirty").count() == 0, name
             page.evaluate("() => window.jupyterapp.commands.execute('application:close-all')")
             page.wait_for_selector(".jp-NotebookPanel", state="detached", timeout=30_000)
@@ -439,12 +453,9 @@ def test_make_lab_starts_quietly_and_opens_every_copy_unmodified(classroom, brow
     assert [u for u in requests if not u.startswith((base, "data:", "blob:", "http://127.0.0.1:"))] == []
     assert "Kernel started" in text                       # the notebooks' kernels did start ...
     server = [line for line in text.splitlines() if not line.startswith((".venv/bin/", "touch "))]   # make's echo
-    # one warning is left, once per server: jupyter-server 2.21.2 hands Tornado 6.5 a ping timeout in ms that
-    # Tornado compares with its interval ("The websocket_ping_timeout (90000) cannot be longer than ..."), for any
-    # setting but one that would close live connections; it is upstream's, and named here so no other hides
-    known = "cannot be longer than the websocket_ping_interval"
-    noisy = [line for line in server if re.search(r"WARNING|\[W |\[E |pypi|news|Checking for|npm", line)
-             and known not in line]
+    # no warning at all: the last one, Tornado 6.5's "The websocket_ping_timeout (90000) cannot be longer than the
+    # websocket_ping_interval", is answered by the Makefile's ws_ping_timeout (seen to fail without it)
+    noisy = [line for line in server if re.search(r"WARNING|\[W |\[E |pypi|news|Checking for|npm", line)]
     assert noisy == [], noisy                             # ... and nothing asked a student to ignore it
     for name, data in student.items():                    # the student's own notebooks in notebooks/: as they were
         assert (copy / "notebooks" / name).read_bytes() == data

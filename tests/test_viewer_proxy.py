@@ -14,11 +14,11 @@ import pytest
 import hexleg_utils as hu
 from browser_support import (SHOTS, changed_fraction, jupyterlab_server, leg_coloured, run_all_cells,
                              screenshot_until)
+from test_browser import LEG_DRAWN, SCENES
 
 PREFIX = "/user/student/"
-# the same bounds as the exported step's (tests/test_browser.py): one leg at notebook 06's camera gives about
-# 2700 leg-coloured pixels at 640 x 400 and the empty scene under 100; a playing step changes over 1 % of them
-LEG_DRAWN, MOVED = 1500, 0.01
+# the same bounds as notebook 06's viewer in JupyterLab and its exported step (tests/test_browser.py)
+MOVED = SCENES["leg-step.html"][1]
 
 
 def test_notebook_06_run_under_a_base_url_shows_the_leg_through_the_proxy_and_animates(browser, tmp_path):
@@ -39,11 +39,19 @@ def test_notebook_06_run_under_a_base_url_shows_the_leg_through_the_proxy_and_an
         src = viewer.get_attribute("src")
         assert re.fullmatch(re.escape(PREFIX) + r"proxy/\d+/static/", src), src
         viewer.scroll_into_view_if_needed()
+        # once, in a fresh-clone CI run after 1000 tests, the proxy's first request to the viewer it had just
+        # started was reset ("500 : Internal Server Error", ConnectionResetError in the server's log); a student
+        # reloads the frame, and so does this test, once: a second failure fails it (cause not yet found)
+        frame = viewer.element_handle().content_frame()
+        frame.wait_for_load_state()
+        reloaded = "Internal Server Error" in frame.content()
+        if reloaded:
+            viewer.evaluate("f => { f.src = f.src; }")
         first = screenshot_until(viewer, lambda img: leg_coloured(img) > LEG_DRAWN, path=SHOTS / "proxy-viewer.png")
         later = screenshot_until(viewer, lambda img: changed_fraction(first, img) > MOVED)
         page.close()
 
-    assert leg_coloured(first) > LEG_DRAWN                    # the orange coxa and green tibia, through the proxy
+    assert leg_coloured(first) > LEG_DRAWN, f"reloaded: {reloaded}"   # the coxa and tibia, through the proxy
     assert changed_fraction(first, later) > MOVED             # and the step plays
     ws_base = "ws" + base[4:]
     assert any(u.startswith(f"{ws_base}/proxy/") for u in sockets), sockets     # the viewer's own websocket

@@ -236,7 +236,10 @@ def write_book(src, notebooks, animations, repository):
 
 def git_repository_url():
     """The https URL of the git remote `origin` (git@github.com:o/r.git -> https://github.com/o/r), or None."""
-    done = subprocess.run(["git", "remote", "get-url", "origin"], cwd=course.REPO, capture_output=True, text=True)
+    try:
+        done = subprocess.run(["git", "remote", "get-url", "origin"], cwd=course.REPO, capture_output=True, text=True)
+    except OSError:                                     # no git on this machine: no Binder button either
+        return None
     url = done.stdout.strip().removesuffix(".git")
     url = re.sub(r"^git@([^:]+):", r"https://\1/", url)
     return url if done.returncode == 0 and url.startswith("https://") else None
