@@ -1,10 +1,8 @@
 """hexleg_utils: the shared helper of the hexleg course: what two notebooks (or a notebook and another
 helper function) use. The teaching happens in the notebooks; each docstring ends with the one that derives it.
 
-Units: mm and rad, as in the seed; Pinocchio, URDF and Meshcat work in metres, converted at those
-boundaries only, through ``MM_TO_M``. Standard DH (Spong) unless a DHTable says "modified": A_i = Rz Tz Tx Rx.
-Sections in derivation order: DH, symbolic, export, numeric, IK, plots, Pinocchio, motion, dynamics, viewer,
-hexapod.
+Units: mm and rad, as in the seed; Pinocchio, URDF and Meshcat work in metres, converted at those boundaries only,
+through ``MM_TO_M``. Standard DH (Spong) unless a DHTable says "modified"; sections in derivation order, as ``__all__``.
 """
 
 from __future__ import annotations
@@ -22,27 +20,24 @@ import sys
 import threading
 import time
 import types
-from dataclasses import dataclass, field, make_dataclass, replace
+from dataclasses import dataclass, field, fields, make_dataclass, replace
 from fractions import Fraction
 
 import numpy as np
 import sympy as sp
 from sympy.simplify.fu import TR10i
 
-__all__ = [
-    "MM_TO_M", "DHTable", "LEG", "use_leg",
-    "exact_angle", "dh_transform", "trig_simplify", "dh_symbols", "symbolic_transforms", "symbolic_jacobian",
-    "latex_code", "numpy_code", "matlab_code", "matlab_function_block",
-    "frames", "fk", "jacobian", "reach_range", "ik",
-    "draw_leg", "leg_axes", "zoom_leg_axes",
-    "LinkSolid", "LINK_SOLIDS", "JOINT_SOLID", "FOOT_SOLID", "link_solids", "pinocchio_model", "to_urdf",
-    "JOINT_LIMITS", "SERVO_TORQUE_NM", "SERVO_SPEED_RAD_S", "STANCE_FOOT", "STEP",
-    "dls_damping", "joint_rates", "resolved_rate", "step_path", "leg_step",
-    "symbolic_dynamics", "dynamics", "servo_limits", "simulate",
-    "start_viewer", "viewer_running", "stop_viewer", "leg_solid_poses", "add_leg",
-    "add_ground", "add_path", "frame_camera", "animate", "export_html",
-    "HEXAPOD_LEG_NAMES", "HEXAPOD_TRIPODS", "HEXAPOD_BODY_MM", "HEXAPOD_BODY_KG", "HEXAPOD_HIPS",
-    "hexapod_mounts", "body_pose", "TripodGait", "hexapod_feet", "tripod_gait", "add_hexapod",
+__all__ = [   # DH, symbolic, export, numeric, IK, plots, Pinocchio, motion, dynamics, viewer, hexapod
+    "MM_TO_M", "DHTable", "LEG", "use_leg", "exact_angle", "dh_transform", "trig_simplify", "dh_symbols",
+    "symbolic_transforms", "symbolic_jacobian", "table_lengths", "latex_code", "numpy_code", "matlab_code",
+    "frames", "fk", "jacobian", "reach_range", "ik", "draw_leg", "leg_axes", "zoom_leg_axes",
+    "LinkSolid", "LINK_SOLIDS", "JOINT_SOLID", "FOOT_SOLID", "link_solids", "pinocchio_model",
+    "JOINT_LIMITS", "SERVO_TORQUE_NM", "SERVO_SPEED_RAD_S", "STANCE_FOOT", "STEP", "dls_damping", "joint_rates",
+    "resolved_rate", "step_path", "leg_step", "symbolic_dynamics", "dynamics", "servo_limits",
+    "start_viewer", "viewer_running", "stop_viewer", "leg_solid_poses", "add_leg", "add_ground", "add_path",
+    "frame_camera", "animate", "export_html", "HEXAPOD_LEG_NAMES", "HEXAPOD_TRIPODS", "HEXAPOD_BODY_MM",
+    "HEXAPOD_BODY_KG", "HEXAPOD_HIPS", "hexapod_mounts", "body_pose", "TripodGait", "hexapod_feet", "tripod_gait",
+    "add_hexapod",
 ]
 
 MM_TO_M = 1e-3  # the one conversion factor: helper (mm) -> Pinocchio / URDF / Meshcat (m)
@@ -109,7 +104,7 @@ def _check_table(table, where, n=None, closed_form=False):
         got = f"{table.n} joints" if ok else _given(table)
         raise (ValueError if ok else _WrongType)(f"{where}: table must be a {f'{n}-joint ' if n else ''}DHTable "
                                                  f"(such as hu.LEG); got {got}")
-    if where in ("symbolic_dynamics", "dynamics", "simulate") and (table.convention != "standard" or any(table.offset)):
+    if where in ("symbolic_dynamics", "dynamics") and (table.convention != "standard" or any(table.offset)):
         raise ValueError(f"{where}: the dynamics need a standard table without joint offsets; got {table!r}")
     if closed_form and _ik_geometry(table)[0]:
         raise ValueError(f"{where}: the closed form needs the seed's geometry: {'; '.join(_ik_geometry(table)[0])}; "
@@ -143,8 +138,7 @@ class DHTable:
 
     "standard" (Spong, the default): row i is (a_i, alpha_i, d_i), A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i), the
     foot is o_n. "modified" (Craig): row i is (a_{i-1}, alpha_{i-1}, d_i), A_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i)
-    Tz(d_i), and tool = (a_n mm, alpha_n rad) takes frame n to the foot, Tx(a_n) Rx(alpha_n). a, d signed, |.| <= 1e6
-    mm; alpha, offset in [-pi, pi]; d, offset zeros if omitted; 1 <= n <= 100. A ValueError names the row. Notebook 01.
+    Tz(d_i); tool = (a_n mm, alpha_n rad) takes frame n to the foot, Tx(a_n) Rx(alpha_n); d, offset default to 0. Nb 01.
 
     >>> DHTable(a=(0, 50, 100), alpha=(0, -math.pi / 2, 0), convention="modified", tool=(100, 0)).n
     3
@@ -200,15 +194,13 @@ LEG = DHTable(a=(50.0, 100.0, 100.0), alpha=(-math.pi / 2, 0.0, 0.0), d=(0.0, 0.
 """The seed's leg (report, Table 1): coxa a1 = 50 mm, femur a2 = 100 mm, tibia a3 = 100 mm."""
 
 def use_leg(table=None):
-    """The leg a course notebook runs for, from its parameters cell: LEG for None, else a DHTable or its keywords (a
-    dict, as papermill passes them). In IPython it defines the cell magic ``%%seed_leg``: a cell about the seed's own
-    numbers, run for LEG only (for another leg it says it was skipped). Notebooks 01-05, README "Your own leg".
+    """The leg a notebook runs for: LEG for None, else a DHTable or its keywords (a dict, as papermill passes them);
+    in IPython also the cell magic ``%%seed_leg`` (a cell run for LEG only). Notebooks 01-05, README "Your own leg".
 
     >>> use_leg() is LEG, use_leg({"a": (50, 100, 100), "alpha": (-math.pi / 2, 0, 0)}) == LEG
     (True, True)
     """
-    if isinstance(table, dict) and not {"a", "alpha"} <= set(table) <= {"a", "alpha", "d", "offset", "convention",
-                                                                        "tool"}:
+    if isinstance(table, dict) and not {"a", "alpha"} <= set(table) <= {f.name for f in fields(DHTable)}:
         raise ValueError(f"use_leg: table's keys must be DHTable's (a and alpha, and d, offset, convention, tool); "
                          f"got {sorted(map(str, table))}")
     leg = LEG if table is None else DHTable(**table) if isinstance(table, dict) else _check_table(table, "use_leg")
@@ -221,8 +213,7 @@ def use_leg(table=None):
 # --------------------------------------------------------------------- symbolic
 
 def exact_angle(angle):
-    """An angle (rad, |angle| <= 1e6) as an exact multiple of pi (denominator <= 12) if it is one, else a Float;
-    a sympy expression is returned as it is. Notebook 01.
+    """An angle (rad) as an exact multiple of pi (denominator <= 12) if it is one, else a Float (sympy: as is). Nb 01.
 
     >>> exact_angle(-math.pi / 2), exact_angle(0.3)
     (-pi/2, 0.300000000000000)
@@ -246,8 +237,7 @@ def dh_transform(theta, d, a, alpha):
     return sp.Matrix([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0, sa, ca, d], [0, 0, 0, 1]])
 
 def trig_simplify(expr):
-    """Simplify a DH-chain expression or Matrix, fast: expand; sin^2 -> 1 - cos^2; Fu's TR10i (cos a cos b -
-    sin a sin b -> cos(a + b)); factor. Notebook 02.
+    """Simplify a DH expression or Matrix, fast: expand, sin^2 -> 1 - cos^2, Fu's TR10i (-> cos(a + b)), factor. Nb 02.
 
     >>> trig_simplify(sp.cos(sp.Symbol('q'))**2 + sp.sin(sp.Symbol('q'))**2)
     1
@@ -272,16 +262,15 @@ def _lengths(table, symbolic):
     """{name: (symbol, mm)} of the non-zero lengths: a_i, d_i (modified: a_0..a_{n-1}, the tool's a_n), and the
     rows' (a, d) and the tool's a, as those symbols (``symbolic``) or exact numbers; a zero length is 0."""
     k = table.convention == "modified"
-    named = [(f"a{i + 1 - k}", v) for i, v in enumerate(table.a + table.tool[:k])] + [(f"d{i + 1}", v) for i, v in
-                                                                                        enumerate(table.d)]
+    named = [(f"a{i + 1 - k}", v) for i, v in enumerate(table.a + table.tool[:k])]
+    named += [(f"d{i + 1}", v) for i, v in enumerate(table.d)]
     values = {name: (sp.Symbol(name, real=True), v) for name, v in named if v != 0}
     x = [0 if v == 0 else values[name][0] if symbolic else sp.nsimplify(v) for name, v in named]
     return values, x[:table.n], x[table.n + k:], x[table.n] if k else 0
 
 @functools.lru_cache(maxsize=None)
 def _symbolic_chain(table, symbolic_lengths, simplify=True):
-    """([T_1^0 .. T_n^0] (+ the foot's pose if modified), the 6 x n Jacobian), sympy; A_i = Rz Tz Tx Rx (standard),
-    Rx(alpha_{i-1}) Tx(a_{i-1}) Rz Tz (modified)."""
+    """([T_1^0 .. T_n^0] (+ the foot's pose if modified), the 6 x n Jacobian), sympy, in the table's convention."""
     q, (_, a, d, tool_a) = dh_symbols(table.n)[0], _lengths(table, symbolic_lengths)
     tidy, Ts, axes, mod = trig_simplify if simplify else (lambda M: M), [sp.eye(4)], [], table.convention == "modified"
     for i, alpha in enumerate(map(exact_angle, table.alpha)):
@@ -314,13 +303,15 @@ def symbolic_jacobian(table=LEG):
 
 # ---------------------------------------------------------------------- export
 
-def _table_values(table):
-    """{a_i / d_i symbol: its value in mm} for the symbols ``symbolic_transforms`` uses."""
-    return dict(_lengths(table, True)[0].values())
+def table_lengths(table=LEG):
+    """{symbol: mm} for the non-zero lengths in ``symbolic_transforms(table)`` (a_i, d_i; Craig's a_0..a_n), an int
+    when whole, so that its repr reads as the table does and back exactly. Notebook 03.
 
-def _number(value):
-    """A float as the shortest text that reads back exactly: 50.0 -> '50', 0.1 -> '0.1'."""
-    return repr(int(value)) if float(value).is_integer() else repr(float(value))
+    >>> table_lengths()
+    {a1: 50, a2: 100, a3: 100}
+    """
+    values = _lengths(_check_table(table, "table_lengths"), True)[0].values()
+    return {s: int(v) if v.is_integer() else v for s, v in values}
 
 def _check_export(matrix, name, where, identifier=True):
     if not (isinstance(matrix, sp.MatrixBase) and isinstance(name, str)):
@@ -352,13 +343,12 @@ def numpy_code(matrix, name, table=LEG):
     from sympy.printing.numpy import NumPyPrinter
     _check_export(matrix, name, "numpy_code")
     q = dh_symbols(_check_table(table, "numpy_code").n)[0]
-    values = _table_values(table)
+    values = table_lengths(table)
     unknown = matrix.free_symbols - set(q) - set(values)
     if unknown:
         raise ValueError(f"numpy_code: the matrix has symbols {sorted(map(str, unknown))} that are neither "
                          f"joint angles {[str(s) for s in q]} nor lengths of the table {[str(s) for s in values]}")
-    lengths = [(s, v) for s, v in values.items() if s in matrix.free_symbols]
-    args = [str(s) for s in q] + [f"{s}={_number(v)}" for s, v in lengths]
+    args = [str(s) for s in q] + [f"{s}={v!r}" for s, v in values.items() if s in matrix.free_symbols]
     rows = ["        [" + ", ".join(map(NumPyPrinter().doprint, matrix.row(i))) + "]," for i in range(matrix.rows)]
     body = "\n".join(rows).replace("numpy.", "np.")
     return f"def {name}({', '.join(args)}):\n    return np.array([\n{body}\n    ])"
@@ -375,43 +365,17 @@ def matlab_code(matrix, name):
     rows = [", ".join(sp.octave_code(e) for e in matrix.row(i)) for i in range(matrix.rows)]
     return f"{name} = [" + (";\n" + indent).join(rows) + "];"
 
-def matlab_function_block(table=LEG):
-    """The seed's Simulink MATLAB Function block ``y = fcn(u)`` (its Algorithm 2), regenerated from sympy: u = [q1 ..
-    qn dx dy dz] (rad, mm/s in frame 0), y = pinv(jac) [dx; dy; dz; 0; 0; 0] (rad/s). Octave runs it. Notebook 03.
-
-    >>> print(matlab_function_block().splitlines()[-2])
-    y = pinv(jac) * [dx; dy; dz; 0; 0; 0];
-    """
-    n = _check_table(table, "matlab_function_block").n
-    q = dh_symbols(n)[0]
-    lengths = "; ".join(f"{s} = {_number(v)}" for s, v in _table_values(table).items()) + ";"
-    joints = "; ".join(f"{s} = u({i + 1})" for i, s in enumerate(q)) + ";"
-    rates = f"dx = u({n + 1}); dy = u({n + 2}); dz = u({n + 3});"
-    return "\n".join([
-        "function y = fcn(u)",
-        f"% u = [{' '.join(map(str, q))} dx dy dz]: joint angles (rad), wanted foot velocity in frame 0 (mm/s).",
-        "% y = joint rates (rad/s). jac = geometric Jacobian [Jv; Jw] of the foot in frame 0,",
-        "% generated by hexleg_utils.matlab_function_block (notebooks/03-jacobian.ipynb).",
-        lengths, joints, rates, matlab_code(symbolic_jacobian(table), "jac"),
-        "y = pinv(jac) * [dx; dy; dz; 0; 0; 0];", "end"])
-
 # ---------------------------------------------------------------------- numeric
 
-def _half_angle_sin(x):
-    # sin x = 2t / (1 + t^2), t = tan(x/2): one tan is ~3x cheaper than numpy's float64 sin (no SIMD
-    # kernel for it); within 1e-15 of np.sin (tests/test_kinematics.py). Plain floats take math.sin.
+def _half_angle(x, cos):
+    # sin x = 2t / (1 + t^2), cos x = (1 - t^2) / (1 + t^2), t = tan(x/2): one tan is ~3x cheaper than numpy's
+    # float64 sin (no SIMD kernel for it); within 1e-15 of np.sin (tests/test_kinematics.py). Floats: math's.
     if isinstance(x, float):
-        return math.sin(x)
+        return math.cos(x) if cos else math.sin(x)
     t = np.tan(0.5 * x)
-    return 2 * t / (1 + t * t)
+    return (1 - t * t if cos else 2 * t) / (1 + t * t)
 
-def _half_angle_cos(x):
-    # cos x = (1 - t^2) / (1 + t^2), t = tan(x/2)
-    if isinstance(x, float):
-        return math.cos(x)
-    t2 = np.tan(0.5 * x) ** 2
-    return (1 - t2) / (1 + t2)
-
+_half_angle_sin, _half_angle_cos = functools.partial(_half_angle, cos=False), functools.partial(_half_angle, cos=True)
 _TRIG = [{"sin": _half_angle_sin, "cos": _half_angle_cos}, "numpy"]
 
 @functools.lru_cache(maxsize=None)
@@ -486,10 +450,6 @@ def _ik_geometry(table):
                  ("a2 != 0, a3 != 0 (it divides by a2 a3)", a[1] * a[2] != 0)]
     return [rule for rule, ok in need if not ok], a, math.sin(alpha[0]), table.d[0]
 
-def _closed_form(table):
-    """True for the tables ``ik`` solves: the seed's geometry, any signed lengths, offsets, d1 and convention."""
-    return not _ik_geometry(table)[0]
-
 def reach_range(table=LEG):
     """(r_min, r_max) mm, the foot's distances from joint 2: ||a2| - |a3|| and |a2| + |a3|. Notebook 01.
 
@@ -521,8 +481,7 @@ def ik(p, table=LEG, knee="up"):
 
     For the seed's geometry with any lengths (signed), joint offsets, d1 and convention. knee "up" (the knee above
     the line from joint 2 to the foot, as in the hexapod's stance: q3 >= 0 for LEG) or "down"; joint 1 turns the
-    coxa toward the foot (the other branch is not returned). A ValueError names a target out of reach or not
-    finite, or the condition a table without the closed form breaks. Notebook 01 (the leg plane).
+    coxa toward the foot (the other branch is not returned). Notebook 01 (the leg plane).
 
     >>> ik([150, 0, -100]).round(4)  # femur level, tibia straight down
     array([0.    , 0.    , 1.5708])
@@ -540,7 +499,6 @@ def ik(p, table=LEG, knee="up"):
 
 # ------------------------------------------------------------------------ plots
 
-_TRIAD_COLORS = ("tab:red", "tab:green", "tab:blue")   # x, y, z axes of a frame
 _frames_of = frames   # draw_leg's `frames` flag shadows the function inside it
 
 def _check_axes(where, ax):
@@ -549,10 +507,8 @@ def _check_axes(where, ax):
         raise _WrongType(f"{where}: ax must be a 3D matplotlib Axes (add_subplot(projection='3d')); got {_given(ax)}")
 
 def draw_leg(ax, q, table=LEG, frames=True, triad_mm=30.0, color="C0"):
-    """Draw the leg at q (n,) rad on a 3D axes, frame 0, mm, with each frame's triad if ``frames``.
-
-    Returns {"links": Line3D through o_0..o_n, "triads": per frame its (x, y, z) Line3Ds, "labels":
-    per frame its Text}. Notebook 01.
+    """Draw the leg at q (n,) rad on a 3D axes, frame 0, mm, with each frame's triad if ``frames``: {"links": the
+    Line3D through o_0..o_n, "triads": per frame its (x, y, z) Line3Ds, "labels": per frame its Text}. Notebook 01.
 
     >>> from matplotlib.figure import Figure
     >>> len(draw_leg(leg_axes(Figure().add_subplot(projection="3d")), [0, 0, 0])["triads"])   # frames 0..3
@@ -570,14 +526,12 @@ def draw_leg(ax, q, table=LEG, frames=True, triad_mm=30.0, color="C0"):
         for i, Ti in enumerate(T):
             ends = o[i] + triad_mm * Ti[:3, :3].T          # rows: tips of x_i, y_i, z_i
             triads.append(tuple(ax.plot(*np.stack([o[i], tip]).T, color=c, lw=1.5)[0]
-                                for tip, c in zip(ends, _TRIAD_COLORS)))
+                                for tip, c in zip(ends, ("tab:red", "tab:green", "tab:blue"))))
             labels.append(ax.text(*(o[i] - 0.25 * triad_mm * Ti[:3, 2]), str(i), fontsize=9))
     return {"links": links, "triads": triads, "labels": labels}
 
 def leg_axes(ax, table=LEG, title=None):
-    """A 3D axes for the leg in frame 0: mm labels, equal aspect, a cube of half-width sum(|a|) + sum(|d|).
-
-    Notebook 01.
+    """A 3D axes for the leg in frame 0: mm labels, equal aspect, a cube of half-width sum(|a|) + sum(|d|). Nb 01.
 
     >>> from matplotlib.figure import Figure
     >>> leg_axes(Figure().add_subplot(projection="3d")).get_xlim()
@@ -594,8 +548,7 @@ def leg_axes(ax, table=LEG, title=None):
     return ax
 
 def zoom_leg_axes(ax, points_mm, margin_mm=40.0):
-    """Zoom a 3D axes onto points (..., 3) mm, frame 0: one cube around them plus margin_mm, equal aspect.
-    Notebook 01.
+    """Zoom a 3D axes onto points (..., 3) mm, frame 0: a cube around them plus margin_mm (mm). Notebook 01.
 
     >>> from matplotlib.figure import Figure
     >>> zoom_leg_axes(Figure().add_subplot(projection="3d"), [[0, 0, 0], [100, 0, 0]]).get_xlim()
@@ -660,12 +613,6 @@ def link_solids(table=LEG):
         return LINK_SOLIDS
     return tuple(replace(LINK_SOLIDS[i % 3], name=f"link{i + 1}") for i in range(table.n))
 
-def _solid_m(solid):
-    """(outer radius, inner radius, length) of a ``LinkSolid`` in metres; None where the solid has none."""
-    r_out = solid.diameter_mm / 2 * MM_TO_M
-    return (r_out, None if solid.wall_mm is None else r_out - solid.wall_mm * MM_TO_M,
-            None if solid.length_mm is None else solid.length_mm * MM_TO_M)
-
 @functools.lru_cache(maxsize=None)
 def _placements_m(table):
     """(P, F), (4, 4) each, m, read-only: P[i] places joint i + 1 (0-based i; P[n]: the foot) in the body of joint i
@@ -681,23 +628,21 @@ def _placements_m(table):
     return tuple(map(_frozen, P)), tuple(map(_frozen, after))
 
 def _link_geometry_m(table):
-    """Per link, in metres and in the body frame of joint i: (solid, length L, segment end (the next joint's
-    origin, or the foot), mass kg, COM, 3x3 inertia at the COM kg*m^2)."""
+    """Per link, SI, in the body frame of joint i: (solid, mass kg, COM (3,) m, inertia (3, 3) kg m^2 at the COM)
+    of its tube from the joint to the next joint's origin (or the foot)."""
     out = []
     for i, solid in enumerate(link_solids(table)):
         end = _placements_m(table)[0][i + 1][:3, 3]          # m, body frame of joint i + 1
         length = float(np.linalg.norm(end))
         if length == 0.0:
             zero = f"a_{i + 1} = d_{i + 2} = 0" if table.convention == "modified" else f"row {i + 1} has a = d = 0"
-            raise ValueError(f"pinocchio_model / to_urdf: {zero}, so link {solid.name!r} has no length for its tube; a "
-                             f"Pinocchio/URDF leg needs one > 0")
-        r_out, r_in, _ = _solid_m(solid)
-        mass = solid.density_kg_m3 * math.pi * (r_out ** 2 - r_in ** 2) * length
-        u = end / length                                     # tube axis, body frame
-        i_axial = mass / 2 * (r_out ** 2 + r_in ** 2)
-        i_transverse = mass / 12 * (3 * (r_out ** 2 + r_in ** 2) + length ** 2)
-        inertia = i_transverse * (np.eye(3) - np.outer(u, u)) + i_axial * np.outer(u, u)
-        out.append((solid, length, end, mass, end / 2, inertia))
+            raise ValueError(f"pinocchio_model: {zero}, so link {solid.name!r} has no length for its tube; a "
+                             f"Pinocchio leg (and notebook 04's URDF, to_urdf) needs one > 0")
+        r_out = solid.diameter_mm / 2 * MM_TO_M
+        r_in, u = r_out - solid.wall_mm * MM_TO_M, end / length              # m; the tube's axis
+        mass, r2 = solid.density_kg_m3 * math.pi * (r_out ** 2 - r_in ** 2) * length, r_out ** 2 + r_in ** 2
+        i_axial, i_transverse = mass / 2 * r2, mass / 12 * (3 * r2 + length ** 2)
+        out.append((solid, mass, end / 2, i_transverse * (np.eye(3) - np.outer(u, u)) + i_axial * np.outer(u, u)))
     return out
 
 def pinocchio_model(table=LEG):
@@ -713,7 +658,7 @@ def pinocchio_model(table=LEG):
     model, joint, (P, F) = pin.Model(), 0, _placements_m(table)
     model.name = "hexleg"
     parent_frame = model.addFrame(pin.Frame("frame0", 0, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-    for i, (solid, _, _, mass, com, inertia) in enumerate(links):
+    for i, (solid, mass, com, inertia) in enumerate(links):
         lower, upper = JOINT_LIMITS[i % 3]
         joint = model.addJoint(joint, pin.JointModelRZ(), pin.SE3(P[i]), f"joint{i + 1}", np.array([SERVO_TORQUE_NM]),
                                np.array([SERVO_SPEED_RAD_S]), np.array([lower]), np.array([upper]))
@@ -722,56 +667,6 @@ def pinocchio_model(table=LEG):
         model.addFrame(pin.Frame(f"frame{i + 1}", joint, parent_frame, pin.SE3(F[i]), pin.FrameType.OP_FRAME))
     foot = model.addFrame(pin.Frame("foot", joint, parent_frame, pin.SE3(P[-1]), pin.FrameType.OP_FRAME))
     return model, foot
-
-def to_urdf(table=LEG):
-    """URDF text of ``pinocchio_model(table)`` (m, kg, the same limits), numbers written to round-trip exactly: links
-    "hip", one per row (inertial and visuals of its solids) and "foot" (fixed where the foot is). Notebook 04.
-
-    >>> to_urdf().splitlines()[1]
-    '<robot name="hexleg">'
-    """
-    links, P = _link_geometry_m(_check_table(table, "to_urdf")), _placements_m(table)[0]
-
-    num = lambda *values: " ".join(repr(float(v)) for v in values)   # noqa: E731
-    material = lambda s: f'<material name="{s.name}_colour"><color rgba="{num(*s.rgba)}"/></material>'   # noqa: E731
-
-    def origin(M):   # a placement (4, 4) m as URDF xyz (m) and rpy (rad): R = Rz(yaw) Ry(pitch) Rx(roll)
-        rpy = (math.atan2(M[2, 1], M[2, 2]), math.atan2(-M[2, 0], math.hypot(M[2, 1], M[2, 2])),
-               math.atan2(M[1, 0], M[0, 0]))
-        return f'<origin xyz="{num(*M[:3, 3])}" rpy="{num(*np.add(rpy, 0.0))}"/>'   # + 0.0: no -0.0
-
-    joint_cyl = f'<cylinder radius="{num(_solid_m(JOINT_SOLID)[0])}" length="{num(_solid_m(JOINT_SOLID)[2])}"/>'
-    lines = ['<?xml version="1.0"?>', '<robot name="hexleg">',
-             f'  <!-- from a DHTable: a={table.a} mm, alpha={table.alpha} rad, d={table.d} mm' + (repr(table).count("=")
-             > 3) * f', offset={table.offset} rad, {table.convention}, tool={table.tool}' + ' -->',
-             '  <link name="hip"/>']
-    parent = "hip"
-    for i, (solid, length, end, mass, com, inertia) in enumerate(links):
-        u = end / length                                     # the tube's axis: URDF's cylinder z onto it
-        tilt = np.add((math.atan2(-u[1], math.hypot(u[0], u[2])), math.atan2(u[0], u[2]), 0), 0.0)
-        lines += [
-            f'  <joint name="joint{i + 1}" type="revolute">', f'    <parent link="{parent}"/>',
-            f'    <child link="{solid.name}"/>', f'    {origin(P[i])}', '    <axis xyz="0 0 1"/>',
-            f'    <limit lower="{num(JOINT_LIMITS[i % 3, 0])}" upper="{num(JOINT_LIMITS[i % 3, 1])}" '
-            f'effort="{num(SERVO_TORQUE_NM)}" velocity="{num(SERVO_SPEED_RAD_S)}"/>', '  </joint>',
-            f'  <link name="{solid.name}">', f'    <!-- {solid.material}: {solid.diameter_mm} mm x {solid.wall_mm} mm '
-            f'wall, {solid.density_kg_m3} kg/m^3 -->', '    <inertial>',
-            f'      <origin xyz="{num(*com)}" rpy="0.0 0.0 0.0"/>', f'      <mass value="{num(mass)}"/>',
-            f'      <inertia ixx="{num(inertia[0, 0])}" ixy="{num(inertia[0, 1])}" ixz="{num(inertia[0, 2])}" '
-            f'iyy="{num(inertia[1, 1])}" iyz="{num(inertia[1, 2])}" izz="{num(inertia[2, 2])}"/>', '    </inertial>',
-            f'    <visual name="{solid.name}">', f'      <origin xyz="{num(*(end / 2))}" rpy="{num(*tilt)}"/>',
-            f'      <geometry><cylinder radius="{num(_solid_m(solid)[0])}" length="{num(length)}"/></geometry>',
-            f'      {material(solid)}', '    </visual>',
-            f'    <visual name="joint{i + 1}">', '      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>',
-            f'      <geometry>{joint_cyl}</geometry>', f'      {material(JOINT_SOLID)}', '    </visual>', '  </link>']
-        parent = solid.name
-    lines += [
-        '  <joint name="foot_joint" type="fixed">', f'    <parent link="{parent}"/>', '    <child link="foot"/>',
-        f'    {origin(P[-1])}', '  </joint>', '  <link name="foot">', '    <visual name="foot">',
-        '      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>',
-        f'      <geometry><sphere radius="{num(_solid_m(FOOT_SOLID)[0])}"/></geometry>',
-        f'      {material(FOOT_SOLID)}', '    </visual>', '  </link>', '</robot>', '']
-    return "\n".join(lines)
 
 # ----------------------------------------------------------------------- motion
 
@@ -851,9 +746,8 @@ def _rates(q, J, v, solver, table):
 def joint_rates(q, v, *, solver="jv", table=LEG):
     """Joint rates q_dot (..., 3) rad/s for a wanted foot velocity v (..., 3) mm/s, frame 0.
 
-    "jv" solves J_v q_dot = v; "pinv6" is the seed's pinv(J) [v; 0]; "dls" solves (J_v^T J_v + lam^2 I)
-    q_dot = J_v^T v, lam = ``dls_damping``. jv and pinv6 refuse a singular J_v (ValueError); |v| <= 1e6 mm/s.
-    Notebook 05.
+    "jv" solves J_v q_dot = v; "pinv6" is the seed's pinv(J) [v; 0]; "dls" solves (J_v^T J_v + lam^2 I) q_dot =
+    J_v^T v, lam = ``dls_damping``. jv and pinv6 refuse a singular J_v. Notebook 05.
 
     >>> joint_rates(ik(STANCE_FOOT), [0, 0, -100.0]).round(4)   # foot down: femur down, knee opens
     array([ 0.,  1., -1.])
@@ -864,16 +758,6 @@ def joint_rates(q, v, *, solver="jv", table=LEG):
     batch = _batch("joint_rates", q=(q, 1), v=(v, 1)) + (3,)
     q, v = np.broadcast_to(q, batch), np.broadcast_to(v, batch)
     return _rates(q, jacobian(q, table), v, solver, table)
-
-def _check_times(t, where, increasing=False):
-    """t as a float array of times (s), |t| <= 1e6 s; for the loop 1-D, 1 to _MAX_SAMPLES, strictly increasing."""
-    t = _as_array(where, "t", t, ("N",) if increasing else (...,), "s")
-    if increasing and not 1 <= t.size <= _MAX_SAMPLES:
-        raise ValueError(f"{where}: t must be a non-empty 1-D array of at most {_MAX_SAMPLES} times; got {t.size}")
-    if increasing and np.any(np.diff(t) <= 0):
-        k = int(np.argmax(np.diff(t) <= 0))
-        raise ValueError(f"{where}: t must be strictly increasing; t[{k}] = {t[k]} s, t[{k + 1}] = {t[k + 1]} s")
-    return t
 
 def _sample(fn, name, times, unit):
     """fn(times) for a vectorised callable: a finite (len(times), 3) array, |x| <= 1e6, or a clear error."""
@@ -887,10 +771,8 @@ def _sample(fn, name, times, unit):
 def resolved_rate(q0, foot_velocity, t, *, solver="jv", integrator="rk4", gain=0.0, foot_path=None, table=LEG):
     """Integrate q_dot = ``joint_rates``(q, v(t)) from q0 (3,) rad; the angles at the times t, (len(t), 3) rad.
 
-    foot_velocity(t), t (N,) s -> (N, 3) or (3,) mm/s, frame 0; "euler" or "rk4", one step per interval;
-    gain (1/s) > 0 commands v + gain (foot_path(t) - fk(q)). The wanted path must stay in reach; a
-    ValueError names the time of a singular solve or a joint leaving JOINT_LIMITS.
-    At most 1e5 times t, |t| <= 1e6 s, |v| <= 1e6 mm/s, gain <= 1e6. Notebook 05, where the loop is written out.
+    foot_velocity(t), t (N,) s -> (N, 3) or (3,) mm/s, frame 0; "euler" or "rk4", one step per interval; gain (1/s)
+    > 0 commands v + gain (foot_path(t) - fk(q)). Notebook 05, where the loop is written out.
 
     >>> q = resolved_rate(ik(STANCE_FOOT), lambda s: [0.0, 20.0, 0.0], np.linspace(0.0, 1.0, 101))
     >>> (fk(q[-1]) - STANCE_FOOT).round(9) + 0.0   # 1 s at 20 mm/s along y0
@@ -899,7 +781,13 @@ def resolved_rate(q0, foot_velocity, t, *, solver="jv", integrator="rk4", gain=0
     _check_choice("resolved_rate", "solver", solver, _SOLVERS)
     _check_choice("resolved_rate", "integrator", integrator, ("euler", "rk4"))
     q0 = _check_q(q0, _check_table(table, "resolved_rate", 3), "resolved_rate", "q0", lead=())
-    t = _check_times(t, "resolved_rate", increasing=True)
+    t = _as_array("resolved_rate", "t", t, ("N",), "s")
+    if not 1 <= t.size <= _MAX_SAMPLES:
+        raise ValueError(f"resolved_rate: t must be a non-empty 1-D array of at most {_MAX_SAMPLES} times; "
+                         f"got {t.size}")
+    if np.any(np.diff(t) <= 0):
+        k = int(np.argmax(np.diff(t) <= 0))
+        raise ValueError(f"resolved_rate: t must be strictly increasing; t[{k}] = {t[k]} s, t[{k + 1}] = {t[k + 1]} s")
     if not (callable(foot_velocity) and (foot_path is None or callable(foot_path))):
         name, fn = ("foot_path", foot_path) if callable(foot_velocity) else ("foot_velocity", foot_velocity)
         raise _WrongType(f"resolved_rate: {name} must be a callable of the times t (s); got {_given(fn)}")
@@ -915,7 +803,7 @@ def resolved_rate(q0, foot_velocity, t, *, solver="jv", integrator="rk4", gain=0
         Pm, what = P[:-1], "the integrated foot_velocity"
     else:
         P, Pm, what = _sample(foot_path, "foot_path", t, "mm"), _sample(foot_path, "foot_path", tm, "mm"), "foot_path"
-    if _closed_form(table):             # otherwise no closed-form workspace: the singularity test remains
+    if not _ik_geometry(table)[0]:      # otherwise no closed-form workspace: the singularity test remains
         _check_reach(P, table, "resolved_rate", lambda k: f"{what} at t = {t[k[0]]:.6g} s")
 
     f_foot, f_jac = _numeric_chain(table)[1:]         # one configuration: skip jacobian()'s batch handling
@@ -950,19 +838,17 @@ def step_path(t, *, center=STANCE_FOOT, step_length=STEP["step_length"], step_he
               period=STEP["period"], duty=STEP["duty"], heading=math.pi / 2, phase=0.0):
     """One leg's walking foot path in frame 0, positions (..., 3) mm and velocities (..., 3) mm/s at t (...) s.
 
-    Each period begins with the swing (1 - duty of it), then the stance: on the ground (center's z),
-    moving back along the heading at V = step_length / (duty period). In swing the foot advances over
-    the ground on a cycloid V period (u - sin(2 pi u) / (2 pi)) and lifts step_height sin^2(pi u) (u:
-    swing fraction), so p and v are continuous. heading (rad from x0 toward y0): the body's forward
-    direction; phase: fraction of a period added. Bounds: |t| <= 1e6 s, period in [1e-3, 1e6] s, duty
-    in [1e-3, 0.999], step_length and step_height in [0, 1e6] mm. Notebook 05.
+    Each period begins with the swing (1 - duty of it), then the stance: on the ground (center's z), moving back
+    along the heading at V = step_length / (duty period). In swing the foot advances over the ground on a cycloid
+    V period (u - sin(2 pi u) / (2 pi)) and lifts step_height sin^2(pi u) (u: swing fraction), so p and v are
+    continuous. heading (rad from x0 toward y0): the body's forward direction; phase: in periods. Notebook 05.
 
     >>> step_path([0.0, 0.25, 0.5])[0].round(6) + 0.0          # lift-off, top of the swing, touch-down
     array([[ 150.,  -30., -100.],
            [ 150.,    0.,  -70.],
            [ 150.,   30., -100.]])
     """
-    t, center = _check_times(t, "step_path"), _as_array("step_path", "center", center, (3,), "mm")
+    t, center = _as_array("step_path", "t", t, unit="s"), _as_array("step_path", "center", center, (3,), "mm")
     L = _real("step_path", "step_length (mm)", step_length, 0)
     H = _real("step_path", "step_height (mm)", step_height, 0)
     period = _real("step_path", "period (s)", period, 1e-3)         # with duty: V and u stay finite and exact
@@ -978,25 +864,29 @@ def step_path(t, *, center=STANCE_FOOT, step_length=STEP["step_length"], step_he
     c, s = math.cos(heading), math.sin(heading)
     return center + np.stack([along * c, along * s, lift], axis=-1), np.stack([d_along * c, d_along * s, d_lift], -1)
 
-def leg_step(*, periods=1, dt=1e-3, **path):
-    """Notebook 05's step: (t (N,) s, q (N, 3) rad, p (N, 3) mm, frame 0) for ``step_path(t, **path)``.
-
-    t = 0, dt, ..., periods * period (at most 1e6 s and 1e5 samples); ``resolved_rate`` from ik(p(0)),
-    jv + rk4 with gain 1/s. Notebook 05; animated in 06.
+def leg_step(*, periods=1, dt=1e-3, table=LEG, **path):
+    """Notebook 05's step (t (N,) s, q (N, 3) rad, p (N, 3) mm, frame 0) along ``step_path(t, **path)``, t = 0, dt,
+    ..., periods * period: ``resolved_rate`` from ik(p(0), table) (by whole turns into JOINT_LIMITS), jv + rk4, gain
+    1/s; a table other than LEG needs its own ``center``. Notebook 05; animated in 06.
 
     >>> t, q, p = leg_step()
     >>> t.shape, bool(np.abs(fk(q) - p).max() < 1e-9)
     ((1001,), True)
     """
-    step_path(0.0, **path)                       # validates the path keywords
+    step_path(0.0, **path), _check_table(table, "leg_step", closed_form=True)   # validates the path and the leg
+    if table != LEG and "center" not in path:
+        raise ValueError("leg_step: a table other than LEG needs center= (mm, frame 0), its own neutral foot: the "
+                         "default, STANCE_FOOT, is the seed's (notebook 05, section 2, gives the rule)")
     duration = _real("leg_step", "periods", periods, 0, open_lo=True) * float(path.get("period", STEP["period"]))
     dt = _real("leg_step", "dt (s)", dt, 0, open_lo=True)
     if not (dt <= duration <= _MAX and duration / dt < _MAX_SAMPLES - 0.5):
         raise ValueError(f"leg_step: the run, periods * period = {duration:g} s, must be at most {_MAX:g} s and hold "
                          f"1 to {_MAX_SAMPLES - 1} steps of dt = {dt:g} s; got {duration / dt:.6g} steps")
     t = np.arange(int(round(duration / dt)) + 1) * dt
-    q = resolved_rate(ik(step_path(0.0, **path)[0]), lambda s: step_path(s, **path)[1], t, gain=1.0,
-                      foot_path=lambda s: step_path(s, **path)[0])
+    q0 = ik(step_path(0.0, **path)[0], table)   # the same pose by whole turns into the servo window (0 if in it)
+    q0 = q0 + 2 * math.pi * np.round((JOINT_LIMITS.mean(axis=1) - q0) / (2 * math.pi))
+    q = resolved_rate(q0, lambda s: step_path(s, **path)[1], t, gain=1.0,
+                      foot_path=lambda s: step_path(s, **path)[0], table=table)
     return t, q, step_path(t, **path)[0]
 
 # --------------------------------------------------------------------- dynamics
@@ -1066,12 +956,10 @@ def _dynamics(table, solids):
                  for X in (M, C, [[diff(V, k)] for k in range(n)]))
 
 def symbolic_dynamics(table=LEG, solids="symbolic"):
-    """(M (n, n), C (n, n), g (n, 1)) of tau = M(q) qdd + C(q, qd) qd + g(q), sympy, SI (kg, m, s, N m).
-
-    Link i's solid, in the body frame of joint i (frame i-1 turned by q_i): "symbolic" (symbols m_i, c_i or cx_i..,
-    Ixx_i.. where pinocchio_model's are non-zero; lengths a_i, d_i in m), None (pinocchio_model's) or given per link
-    as (mass kg > 0, COM (3,) m, inertia (3, 3) kg m^2 at the COM, positive definite). C from the Christoffel
-    symbols, in qd1..qdn (rad/s); g = dV/dq, gravity g (m/s^2) along -z0. Derived in notebook 08.
+    """(M (n, n), C (n, n), g (n, 1)) of tau = M(q) qdd + C(q, qd) qd + g(q), sympy, SI; C in qd1..qdn (rad/s)
+    from the Christoffel symbols, g = dV/dq for gravity g (m/s^2) along -z0. solids, per link in the body frame of
+    joint i: "symbolic" (m_i, c_i or cx_i.., Ixx_i.. where pinocchio_model's are not 0; a_i, d_i in m), None
+    (pinocchio_model's) or (mass kg, COM (3,) m, inertia (3, 3) kg m^2 at the COM). Derived in notebook 08.
 
     >>> symbolic_dynamics()[2].T            # g(q): the leg's weight on the femur and knee
     Matrix([[0, -g*(a2*m3*cos(q2) + c2*m2*cos(q2) + c3*m3*cos(q2 + q3)), -c3*g*m3*cos(q2 + q3)]])
@@ -1080,7 +968,7 @@ def symbolic_dynamics(table=LEG, solids="symbolic"):
 
 @functools.lru_cache(maxsize=None)
 def _numeric_dynamics(table, solids):
-    (M, C, g), qd = _dynamics(table, solids), sp.symbols(f"qd1:{table.n + 1}", real=True)
+    (M, C, g), qd = symbolic_dynamics(table, solids), sp.symbols(f"qd1:{table.n + 1}", real=True)
     return sp.lambdify(dh_symbols(table.n)[0] + qd, [*M, *C, *g.subs(sp.Symbol("g", real=True), _GRAVITY)],
                        modules=_TRIG, cse=True)
 
@@ -1098,55 +986,15 @@ def dynamics(q, qd, table=LEG, solids=None):
     out = np.moveaxis(out, 0, -1).reshape(batch + (-1,))
     return out[..., :n * n].reshape(batch + (n, n)), out[..., n * n:-n].reshape(batch + (n, n)), out[..., -n:]
 
-def _servo_limits(qd):
-    speed = qd / SERVO_SPEED_RAD_S                 # the torque-speed line of a DC motor: 0 at no-load speed
-    return -SERVO_TORQUE_NM * np.clip(1 + speed, 0, 1), SERVO_TORQUE_NM * np.clip(1 - speed, 0, 1)
-
 def servo_limits(qd):
-    """(lowest, highest) torque (..., n) N m a joint's servo gives at speeds qd (..., n) rad/s: SERVO_TORQUE_NM at
-    rest, falling linearly to 0 at SERVO_SPEED_RAD_S in the direction of motion (braking: the stall torque).
-    ``simulate``'s servos and notebook 09's. Notebook 08.
+    """(lowest, highest) torque (..., n) N m a servo gives at speeds qd (..., n) rad/s: SERVO_TORQUE_NM at rest,
+    falling linearly to 0 at SERVO_SPEED_RAD_S in the direction of motion (braking: the stall torque). Notebook 08.
 
     >>> [(x + 0.0).tolist() for x in servo_limits([0.0, 3.25, -6.5])]   # at rest, half speed, no-load backwards
     [[-0.98, -0.98, 0.0], [0.98, 0.49, 0.98]]
     """
-    return _servo_limits(_as_array("servo_limits", "qd", qd, unit="rad/s"))
-
-def simulate(q0, qd0, t, command, *, foot_force=None, table=LEG, solids=None):
-    """The servo-driven leg, qdd = M^-1 (tau + J_v^T f - C qd - g), by RK4 from q0 (n,) rad, qd0 (n,) rad/s over
-    the times t (N,) s: (q (N, n) rad, qd (N, n) rad/s, tau (N - 1, n) N m). Over step k each servo delivers
-    command(k, q, qd) (n,) N m, read once (a digital loop at the rate of t) and clipped to ``servo_limits``.
-    foot_force (N - 1, 3) N, frame 0, pushes on the foot (the ground in stance). Notebook 08.
-
-    >>> q, qd, tau = simulate(ik(STANCE_FOOT), [0, 0, 0], [0, 1e-3, 2e-3], lambda k, q, qd: dynamics(q, qd)[2])
-    >>> bool(np.abs(q - q[0]).max() < 1e-15)        # gravity compensated: the leg stays
-    True
-    """
-    n = _check_table(table, "simulate").n
-    x = np.r_[_check_q(q0, table, "simulate", "q0", ()), _as_array("simulate", "qd0", qd0, (n,), "rad/s")]
-    t = _check_times(t, "simulate", increasing=True)
-    F = _as_array("simulate", "foot_force", np.zeros((len(t) - 1, 3)) if foot_force is None else foot_force,
-                  (len(t) - 1, 3), "N")
-    f, jac, out = _numeric_dynamics(table, _solids(table, solids, "simulate")), _numeric_chain(table)[2], [x]
-
-    def rate(x, tau, force):                                  # (qd, qdd); jac's J_v in mm/rad, times MM_TO_M
-        e = np.array(f(*x), dtype=float)
-        tau = tau + np.array(jac(*x[:n])).reshape(6, n)[:3].T @ force * MM_TO_M if force.any() else tau
-        qdd = np.linalg.solve(e[:n * n].reshape(n, n), tau - e[n * n:-n].reshape(n, n) @ x[n:] - e[-n:])
-        return np.concatenate((x[n:], qdd))
-
-    taus = np.empty((len(t) - 1, n))
-    for k, h in enumerate(np.diff(t)):
-        tau = taus[k] = np.clip(_as_array("simulate", f"command({k}, q, qd)", command(k, x[:n], x[n:]), (n,), "N m"),
-                                *_servo_limits(x[n:]))
-        k1 = rate(x, tau, F[k])
-        k2 = rate(x + h / 2 * k1, tau, F[k])
-        k3 = rate(x + h / 2 * k2, tau, F[k])
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + rate(x + h * k3, tau, F[k]))
-        if not np.all(np.abs(x) < _MAX):                                     # also False for NaN
-            raise ValueError(f"simulate: the state diverged at t = {t[k + 1]:.6g} s (|x| > {_MAX:g}); a smaller step?")
-        out.append(x)
-    return np.array(out)[:, :n], np.array(out)[:, n:], taus
+    speed = _as_array("servo_limits", "qd", qd, unit="rad/s") / SERVO_SPEED_RAD_S   # the line of a DC motor
+    return -SERVO_TORQUE_NM * np.clip(1 + speed, 0, 1), SERVO_TORQUE_NM * np.clip(1 - speed, 0, 1)
 
 # ----------------------------------------------------------------------- viewer
 
@@ -1225,12 +1073,8 @@ def _browser_url(port, env=os.environ, proxy=None):
     return f"{prefix.rstrip('/')}/proxy/{port}/static/" if proxy else None
 
 def start_viewer(timeout_s=30.0):
-    """Start a meshcat-server bound to 127.0.0.1 only; return a ``meshcat.Visualizer`` connected to it.
-
-    Show it with ``vis.jupyter_cell(height=...)``: behind a URL prefix through jupyter-server-proxy, and without
-    the proxy as the static scene (redrawn by ``animate``). The server ends with the process that started it
-    (``stop_viewer`` stops it sooner); not ready within timeout_s (s): a RuntimeError quotes its last output.
-    Notebook 06 (tests/test_viewer.py runs real servers; the example starts none).
+    """A ``meshcat.Visualizer`` on a new meshcat-server on 127.0.0.1, ending with this process (or ``stop_viewer``);
+    ``vis.jupyter_cell()`` shows it, behind a URL prefix via jupyter-server-proxy (else the static scene). Notebook 06.
 
     >>> start_viewer(timeout_s=0)
     Traceback (most recent call last):
@@ -1285,11 +1129,9 @@ def viewer_running(vis):
     proc = getattr(getattr(vis, "window", None), "server_proc", None)
     if proc is None or proc.poll() is not None:
         return False
-    try:
-        with socket.create_connection(("127.0.0.1", vis.window.port), timeout=1.0):
-            return True
-    except OSError:
-        return False
+    with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", vis.window.port), timeout=1.0):
+        return True
+    return False
 
 def stop_viewer(vis):
     """Stop the server of ``start_viewer``; its exit code. A page still loading first gets 10 s to connect. Notebook 06.
@@ -1329,10 +1171,8 @@ def _rot_y_to(u):
     return np.eye(3) + s * K + (1 - c) * K @ K
 
 def leg_solid_poses(table=LEG):
-    """Where the leg's solids sit: [(k, name, solid, pose (4, 4) mm in frame k, length mm)], y its axis.
-
-    Link i runs from o_{i-1} to o_i (frame i), joint i's housing sits at o_{i-1} along z_{i-1} (frame
-    i-1), the foot at o_n. Notebook 06.
+    """Where the leg's solids sit: [(k, name, solid, pose (4, 4) mm in frame k, length mm)], y their axis: link i
+    from o_{i-1} to o_i (frame i), joint i's housing at o_{i-1} along z_{i-1} (frame i-1), the foot at o_n. Nb 06.
 
     >>> [(k, name, round(length)) for k, name, _, _, length in leg_solid_poses()][:3]
     [(1, 'coxa', 50), (2, 'femur', 100), (3, 'tibia', 100)]
@@ -1363,9 +1203,8 @@ def _check_vis(where, vis, name=...):   # name: the scene node's, if the functio
                          f"; got {_given(vis)}" + f", {_given(name)}" * named)
 
 def add_leg(vis, name="leg", mount=None, q=None, table=LEG):
-    """Draw the leg in Meshcat as its solids at q (n,) rad under node ``name``, posed by mount (4, 4) mm.
-
-    Each solid hangs under ``{name}/frame{k}``, set to ``frames(q)[k]``; returns ``name``. Notebook 06.
+    """Draw the leg's solids at q (n,) rad under node ``name`` posed by mount (4, 4) mm, each under
+    ``{name}/frame{k}`` set to ``frames(q)[k]``; returns ``name``. Notebook 06.
 
     >>> vis = _meshcat().Visualizer(window=_NO_SERVER)
     >>> add_leg(vis, "leg", q=[0.0, -0.3, 1.6]), add_ground(vis), add_path(vis, [[150, 0, -100], [150, 30, -80]])
@@ -1388,9 +1227,8 @@ def add_leg(vis, name="leg", mount=None, q=None, table=LEG):
 def add_ground(vis, z_mm=-100.0, size_mm=(600.0, 600.0), name="ground"):
     """A 4 mm slab whose top is z = z_mm (mm, world); hides meshcat's grid and axes; returns ``name``. Notebook 06.
 
-    >>> add_ground(None, size_mm=(600, 0))
-    Traceback (most recent call last):
-    ValueError: add_ground: size_mm must be finite (mm) and in [0.001, 1e+06]; got size_mm[1] = 0.0
+    >>> add_ground(_meshcat().Visualizer(window=_NO_SERVER), z_mm=-120.0, size_mm=(600, 400))
+    'ground'
     """
     mg = _meshcat().geometry
     sx, sy = _as_array("add_ground", "size_mm", size_mm, (2,), "mm", limit=(1e-3, _MAX))
@@ -1405,18 +1243,16 @@ def add_ground(vis, z_mm=-100.0, size_mm=(600.0, 600.0), name="ground"):
 def add_path(vis, points_mm, name="leg/foot_path", rgba=(0.85, 0.10, 0.10, 1.0)):
     """A polyline through points (T, 3) mm in the frame of the node's parent; returns ``name``. Notebook 06.
 
-    >>> add_path(None, [[150, 0, -100]])
-    Traceback (most recent call last):
-    ValueError: add_path: points_mm must hold T >= 2 points (T, 3) mm; got shape (1, 3)
+    >>> add_path(_meshcat().Visualizer(window=_NO_SERVER), [[150, -30, -100], [150, 0, -70], [150, 30, -100]])
+    'leg/foot_path'
     """
     mg, p = _meshcat().geometry, _as_array("add_path", "points_mm", points_mm, ("T", 3), "mm")
     if len(p) < 2:
         raise ValueError(f"add_path: points_mm must hold T >= 2 points (T, 3) mm; got shape {p.shape}")
     rgba = _as_array("add_path", "rgba", rgba, (4,), limit=(0, 1))
     _check_vis("add_path", vis, name)
-    line = mg.Line(mg.PointsGeometry(_to_m(p).T.astype(np.float32)),
-                   mg.LineBasicMaterial(color=_hex_colour(rgba), linewidth=2))
-    vis[name].set_object(line)
+    vis[name].set_object(mg.Line(mg.PointsGeometry(_to_m(p).T.astype(np.float32)),
+                                 mg.LineBasicMaterial(color=_hex_colour(rgba), linewidth=2)))
     return name
 
 def frame_camera(vis, target_mm, eye_mm, zoom=1.0):
@@ -1437,10 +1273,8 @@ def frame_camera(vis, target_mm, eye_mm, zoom=1.0):
     camera.set_property("zoom", float(zoom))
 
 def animate(vis, legs, fps, poses=None, play=True, table=LEG):
-    """One Meshcat animation of legs {name: q (T, n) rad} (``add_leg``) and poses {path: (T, 4, 4) mm}.
-
-    Sample k plays at k / fps s, looping (if play); at most 1e5 keyframes (T times the paths). Returns the Animation.
-    Notebook 06.
+    """One Meshcat animation of legs {name: q (T, n) rad} (``add_leg``) and poses {path: (T, 4, 4) mm}: sample k at
+    k / fps s, looping if play; at most 1e5 keyframes (T times the paths). Returns the Animation. Notebook 06.
 
     >>> len(animate(_meshcat().Visualizer(window=_NO_SERVER), {"leg": np.zeros((5, 3))}, fps=10).clips)   # frames 1-3
     3
@@ -1507,9 +1341,7 @@ HEXAPOD_HIPS = ((100.0, 60.0, math.pi / 4), (0.0, 60.0, math.pi / 2), (-100.0, 6
 z_b up): on the box's corners and side centres, z0 = z_b, x0 turned by the heading, pointing straight out."""
 
 def hexapod_mounts():
-    """Each leg's frame 0 in the body frame, (6, 4, 4) mm: Tx(x_i) Ty(y_i) Rz(heading_i), rows of HEXAPOD_HIPS.
-
-    Notebook 07.
+    """Each leg's frame 0 in the body frame, (6, 4, 4) mm: Tx(x_i) Ty(y_i) Rz(heading_i) of HEXAPOD_HIPS. Nb 07.
 
     >>> hexapod_mounts()[1, :3, 3]   # leg 2, middle-left
     array([ 0., 60.,  0.])
@@ -1519,9 +1351,8 @@ def hexapod_mounts():
     return body_pose(np.c_[hips[:, :2], zero], np.c_[zero, zero, hips[:, 2]]) + 0.0   # -sin(0) = -0.0; + 0.0: 0.0
 
 def body_pose(xyz, rpy):
-    """The body frame in the world, (..., 4, 4): xyz (..., 3) mm, R = Rz(yaw) Ry(pitch) Rx(roll), rpy (..., 3) rad.
-
-    World: x forward, y left, z up, ground z = 0. Notebook 07.
+    """The body frame in the world (x forward, y left, z up, ground z = 0), (..., 4, 4): xyz (..., 3) mm, R = Rz(yaw)
+    Ry(pitch) Rx(roll) for rpy (..., 3) rad. Notebook 07.
 
     >>> body_pose([10, 0, 100], [0, 0, math.pi / 2])[:3, :2].round(6) + 0.0
     array([[ 0., -1.],
@@ -1540,18 +1371,16 @@ def body_pose(xyz, rpy):
 
 TripodGait = make_dataclass("TripodGait", "t body_xyz body_rpy q feet stance mounts period step_length step_height "
                             "speed".split(), frozen=True, eq=False, namespace={"__module__": __name__, "__doc__": """A computed tripod gait at times
-    t (T,) s; world x forward, y left, z up (ground z = 0). Notebook 07.
-
-    body_xyz (T, 3) mm, body_rpy (T, 3) rad: the PLANNED body pose (an input, not a measurement); q (T, 6, 3)
-    rad; feet (T, 6, 3) mm from q by ``hexapod_feet``; stance (T, 6); mounts (6, 4, 4); period s; mm, mm/s.
+    t (T,) s, world x forward, y left, z up (ground z = 0): body_xyz (T, 3) mm, body_rpy (T, 3) rad, the PLANNED
+    body pose (an input, not a measurement); q (T, 6, 3) rad; feet (T, 6, 3) mm from q by ``hexapod_feet``; stance
+    (T, 6); mounts (6, 4, 4); period s; step_length, step_height mm; speed mm/s. Notebook 07.
 
     >>> tripod_gait(cycles=1).stance.shape          # 101 samples at 100 Hz, 6 legs
     (101, 6)
     """})
 
 def hexapod_feet(body_xyz, body_rpy, q, table=LEG):
-    """World feet (..., 6, 3) mm: body_pose(body_xyz, body_rpy) @ mounts[leg] @ [fk(q[..., leg, :]), 1].
-
+    """World feet (..., 6, 3) mm, body_pose(body_xyz, body_rpy) @ mounts[leg] @ [fk(q[..., leg, :]), 1], for
     body_xyz (..., 3) mm, body_rpy (..., 3) rad, q (..., 6, 3) rad. Notebook 07.
 
     >>> hexapod_feet([0, 0, 100], [0, 0, 0], np.zeros((6, 3)))[1].round(6) + 0.0  # leg 2 stretched along y
@@ -1566,12 +1395,8 @@ def hexapod_feet(body_xyz, body_rpy, q, table=LEG):
 
 def tripod_gait(*, step_length=STEP["step_length"], step_height=STEP["step_height"], period=STEP["period"],
                 cycles=2, rate_hz=100.0, center=STANCE_FOOT, table=LEG):
-    """A tripod gait: legs 1-3-5 swing while 2-4-6 stand, then the reverse; the body walks along x, level.
-
-    Each leg runs ``step_path`` in its frame 0 (heading: the body's x; tripod 2-4-6 half a period later),
-    so notebook 05's step is each leg's step; body speed step_length / (period / 2), hips -center[2]
-    high. Joints from ``ik``; feet from q by ``hexapod_feet``. A ValueError names the leg and time of a
-    foot out of reach or a joint beyond JOINT_LIMITS. At most 1e5 samples, cycles * period <= 1e6 s. Notebook 07.
+    """A tripod gait: legs 1-3-5 swing while 2-4-6 stand, then the reverse; the body walks level along x, hips
+    -center[2] high, at step_length / (period / 2); each leg: ``step_path`` in its frame 0 (heading x), ``ik``. Nb 07.
 
     >>> g = tripod_gait(cycles=1)
     >>> g.q.shape, int(g.stance.sum(axis=1).min()), g.speed
@@ -1614,24 +1439,19 @@ def tripod_gait(*, step_length=STEP["step_length"], step_height=STEP["step_heigh
 
 _TRIPOD_RGBA = ((0.00, 0.45, 0.74, 1.0), (0.85, 0.33, 0.10, 1.0))   # trails: tripod 1-3-5 blue, 2-4-6 orange
 
-def _check_gait(where, vis, gait):
-    _check_vis(where, vis)
-    if not isinstance(gait, TripodGait) or len(_as_array(where, "gait.t", gait.t, ("T",), "s")) < 2:
-        raise (ValueError if isinstance(gait, TripodGait) else _WrongType)(
-            f"{where}: gait must be a TripodGait (from tripod_gait) of T >= 2 samples, got {_given(gait)}")
-
 def add_hexapod(vis, gait):
-    """Draw the hexapod of a ``TripodGait`` in Meshcat at its first sample; return the body's node path.
-
-    Nodes: "hexapod/body" (``body_pose``, a grey HEXAPOD_BODY_MM box), the legs "hexapod/body/leg1..6"
-    (``add_leg`` on ``gait.mounts``), "hexapod/ground" (top at z = 0, under the whole walk) and each foot's world path
-    "hexapod/trail1..6" (blue tripod 1-3-5, orange 2-4-6). Notebook 07.
+    """Draw a ``TripodGait``'s hexapod at its first sample; returns "hexapod/body" (a grey HEXAPOD_BODY_MM box), its
+    legs "hexapod/body/leg1..6" (``add_leg``), "hexapod/ground" (z = 0) and the feet's world paths
+    "hexapod/trail1..6" (tripod 1-3-5 blue, 2-4-6 orange). Notebook 07.
 
     >>> add_hexapod(None, tripod_gait(cycles=1))
     Traceback (most recent call last):
     hexleg_utils._WrongType: add_hexapod: vis must be a meshcat.Visualizer; got None (NoneType)
     """
-    _check_gait("add_hexapod", vis, gait)
+    _check_vis("add_hexapod", vis)
+    if not isinstance(gait, TripodGait) or len(_as_array("add_hexapod", "gait.t", gait.t, ("T",), "s")) < 2:
+        raise (ValueError if isinstance(gait, TripodGait) else _WrongType)(
+            f"add_hexapod: gait must be a TripodGait (from tripod_gait) of T >= 2 samples, got {_given(gait)}")
     mg = _meshcat().geometry
     half = float(np.abs(gait.body_xyz[:, 0]).max()) + 600.0         # mm: the walk, then the legs' span and more
     add_ground(vis, z_mm=0.0, size_mm=(2 * half, 800.0), name="hexapod/ground")

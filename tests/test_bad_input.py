@@ -30,7 +30,7 @@ Q = hu.ik(hu.STANCE_FOOT)                                                       
 NUMPY_TEXT = ("could not convert", "setting an array element", "shape mismatch", "could not be broadcast",
               "has no attribute", "unhashable type", "not subscriptable", "truth value of an array")
 # the dynamics section (notebook 08) checks its input with the same helpers, tested in tests/test_dynamics.py
-OWNED_ELSEWHERE = {"symbolic_dynamics", "dynamics", "servo_limits", "simulate"}
+OWNED_ELSEWHERE = {"symbolic_dynamics", "dynamics", "servo_limits"}
 CAST_WARNINGS = (RuntimeWarning, np.exceptions.ComplexWarning)   # overflow, invalid value, complex -> real
 
 
@@ -113,7 +113,7 @@ CASES = [
     case("numpy_code", T, lambda c: hu.numpy_code(M, "f", table=(50, 100, 100)), "table must be a DHTable", "tuple"),
     case("matlab_code", T, lambda c: hu.matlab_code([[1, 0]], "M"), "matrix must be a sympy Matrix", "list"),
     case("matlab_code", V, lambda c: hu.matlab_code(M, "1M"), "name must be a valid identifier", "'1M'"),
-    case("matlab_function_block", T, lambda c: hu.matlab_function_block(None), "table must be a DHTable", "None"),
+    case("table_lengths", T, lambda c: hu.table_lengths(None), "table must be a DHTable", "None"),
 ]
 for fn in ("frames", "fk", "jacobian"):
     CASES += [
@@ -154,7 +154,6 @@ CASES += [
          "> 0"),
     case("link_solids", T, lambda c: hu.link_solids({"a": (50, 100, 100)}), "table must be a DHTable", "dict"),
     case("pinocchio_model", T, lambda c: hu.pinocchio_model("LEG"), "table must be a DHTable", "'LEG'"),
-    case("to_urdf", T, lambda c: hu.to_urdf(3), "table must be a DHTable", "3 (int)"),
     case("dls_damping", V, lambda c: hu.dls_damping([0, 0]), "q must have shape (..., 3)", "(2,)"),
     case("dls_damping", V, lambda c: hu.dls_damping(Q, table=hu.DHTable(a=(50, 100), alpha=(0, 0))),
          "table must be a 3-joint DHTable", "2 joints"),
@@ -474,7 +473,7 @@ VALID = {   # keywords of a call that works, per public function: junk then repl
     "latex_code": lambda c: dict(matrix=M, name="M"),
     "numpy_code": lambda c: dict(matrix=M, name="f", table=hu.LEG),
     "matlab_code": lambda c: dict(matrix=M, name="M"),
-    "matlab_function_block": lambda c: dict(table=hu.LEG),
+    "table_lengths": lambda c: dict(table=hu.LEG),
     "frames": lambda c: dict(q=Q, table=hu.LEG),
     "fk": lambda c: dict(q=Q, table=hu.LEG),
     "jacobian": lambda c: dict(q=Q, table=hu.LEG),
@@ -485,14 +484,13 @@ VALID = {   # keywords of a call that works, per public function: junk then repl
     "zoom_leg_axes": lambda c: dict(ax=c.ax, points_mm=[[0, 0, 0]], margin_mm=40.0),
     "link_solids": lambda c: dict(table=hu.LEG),
     "pinocchio_model": lambda c: dict(table=hu.LEG),
-    "to_urdf": lambda c: dict(table=hu.LEG),
     "dls_damping": lambda c: dict(q=Q, table=hu.LEG),
     "joint_rates": lambda c: dict(q=Q, v=[0, 0, -10.0], solver="jv", table=hu.LEG),
     "resolved_rate": lambda c: dict(q0=Q, foot_velocity=_vel, t=[0.0, 0.1], solver="jv", integrator="rk4",
                                     gain=0.0, foot_path=None, table=hu.LEG),
     "step_path": lambda c: dict(t=0.3, center=hu.STANCE_FOOT, step_length=60.0, step_height=30.0, period=1.0,
                                 duty=0.5, heading=math.pi / 2, phase=0.0),
-    "leg_step": lambda c: dict(periods=1, dt=0.1),
+    "leg_step": lambda c: dict(periods=1, dt=0.1, table=hu.LEG),
     "start_viewer": lambda c: dict(timeout_s=30.0),                                 # not called as it is:
     "stop_viewer": lambda c: dict(vis=c.vis),                                       # no server here (NO_BASELINE)
     "leg_solid_poses": lambda c: dict(table=hu.LEG),

@@ -7,6 +7,7 @@ it comes from; each test was seen to fail once with its property broken (the doc
 import json
 import math
 import pathlib
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -15,11 +16,18 @@ import sympy as sp
 
 import hexleg_utils as hu
 from conftest import require_tool
+from notebook_definitions import definitions
 from test_export import run_octave
 
 NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "08-leg-dynamics.ipynb"
 G_ACC = 9.81                                        # m/s^2, pinocchio_model's gravity along -z0
 W_SHARE = hu.HEXAPOD_BODY_KG * G_ACC / 3            # N, a stance foot's share of the body (notebooks 04, 07)
+
+
+@pytest.fixture(scope="module")
+def simulate():
+    """Notebook 08's servo-driven leg, from its cells tagged "definitions" (a broken cell errors these tests only)."""
+    return definitions(NOTEBOOK, "simulate")["simulate"]
 
 
 def legs_expected():
@@ -156,25 +164,36 @@ def kinetic_and_potential(model, q, qd):
 
 
 @pytest.mark.parametrize("qd0", [(0.0, 0.0, 0.0), (3.0, 0.0, 0.0)], ids=["from-rest", "hip-spinning"])
-def test_unactuated_leg_conserves_energy(qd0):
+def test_unactuated_leg_conserves_energy(simulate, qd0):
     """Servos off, released at q = (0, 0.3, 0.6) rad: E = T + V must stay constant to 1e-6 of the peak kinetic
     energy (25 mJ: a 0.04 um error in the height of the leg's centre of mass, below anything the course prints);
     RK4 at 1 ms gives ~1e-8 (order 4, notebook 08). Seen to fail, released from rest: RK4's weights (1, 2, 2, 1)/6
-    changed to (1, 2, 2, 2)/7 in hu.simulate drifted by 1.2e-2 of the peak, a midpoint step (h k2) by 3.5e-5, the
+    changed to (1, 2, 2, 2)/7 in simulate drifted by 1.2e-2 of the peak, a midpoint step (h k2) by 3.5e-5, the
     Christoffel sign of the first test by 0.78."""
     model, _ = hu.pinocchio_model()
-    q, qd, tau = hu.simulate([0.0, 0.3, 0.6], qd0, np.arange(1001) * 1e-3, lambda k, q, qd: np.zeros(3))
+    q, qd, tau = simulate([0.0, 0.3, 0.6], qd0, np.arange(1001) * 1e-3, lambda k, q, qd: np.zeros(3))
     T, V = kinetic_and_potential(model, q, qd)
     assert np.all(tau == 0) and np.abs(qd).max() > 10                 # it really swung
     assert np.abs(T + V - T[0] - V[0]).max() <= 1e-6 * T.max()
 
 
-def test_rk4_convergence_order_is_four():
+def test_gravity_compensated_leg_stays_where_it_is(simulate):
+    """The former hu.simulate's doctest, now a test of notebook 08's: servos commanding exactly g(q) (hu.dynamics's)
+    hold the leg at the stance pose. The residual is rounding: g's error, ~10 eps of its 0.033 N m, over the
+    smallest eigenvalue of M (5e-5 kg m^2) is a qdd of ~1e-12 rad/s^2, under 1e-12 rad in 1 s (seen: 2e-16);
+    1e-9 rad leaves a factor of 1000. Seen to fail: gravity taken as 9.8 instead of Pinocchio's 9.81 m/s^2 in
+    simulate moved the leg by 0.06 rad."""
+    q0 = hu.ik(hu.STANCE_FOOT)
+    q, qd, tau = simulate(q0, [0.0, 0.0, 0.0], np.arange(1001) * 1e-3, lambda k, q, qd: hu.dynamics(q, qd)[2])
+    assert np.abs(tau).max() > 0.03 and np.abs(q - q0).max() < 1e-9
+
+
+def test_rk4_convergence_order_is_four(simulate):
     """Differences of runs at h and h/2 over 0.5 s of the free fall: their ratio is 2^p. The next error term is
     smaller by about h * max|qd| (0.008 at 0.25 ms), so the finest pair must read 4 within 0.2. Seen to fail:
-    hu.simulate made a midpoint method (h k2) read 2.07; the weights (1, 2, 2, 2)/7 read 0.89."""
+    simulate made a midpoint method (h k2) read 2.07; the weights (1, 2, 2, 2)/7 read 0.89."""
     steps = [2e-3, 1e-3, 5e-4, 2.5e-4]
-    finals = [np.concatenate(hu.simulate([0.0, 0.3, 0.6], [0.0, 0.0, 0.0], np.arange(int(round(0.5 / h)) + 1) * h,
+    finals = [np.concatenate(simulate([0.0, 0.3, 0.6], [0.0, 0.0, 0.0], np.arange(int(round(0.5 / h)) + 1) * h,
                                          lambda k, q, qd: np.zeros(3))[:2], axis=1)[-1] for h in steps]
     e = [np.abs(finals[i] - finals[i + 1]).max() for i in range(len(steps) - 1)]
     assert abs(math.log2(e[-2] / e[-1]) - 4) < 0.2
@@ -196,54 +215,56 @@ def pd_command(kp, q_ref, qd_ref):
     return lambda k, q, qd: kp * (q_ref[k] - q) + kd * (qd_ref[k] - qd)
 
 
-def pd_run(kp, t, q_ref, qd_ref, force):
-    return hu.simulate(q_ref[0], qd_ref[0], t, pd_command(kp, q_ref, qd_ref), foot_force=force)
+def pd_run(simulate, kp, t, q_ref, qd_ref, force):
+    return simulate(q_ref[0], qd_ref[0], t, pd_command(kp, q_ref, qd_ref), foot_force=force)
 
 
-def test_pd_tracking_error_falls_as_the_gain_rises():
+def test_pd_tracking_error_falls_as_the_gain_rises(simulate):
     """Plain PD along one step carrying the body's share in stance: the static sag is tau_0 / kp, so doubling kp
     must (to first order) halve the error; the first-order term is off by O(e) ~ 10 % at kp = 10 N m/rad, so
-    each doubling must divide it by more than 1.6. Seen to fail: hu.simulate reading the command one tick late (a
+    each doubling must divide it by more than 1.6. Seen to fail: simulate reading the command one tick late (a
     delayed loop) divided it by 1.47 from kp = 5 to 10 (23.4 to 15.9 mm); a servo of half the stall torque lets the
     leg fold under the body at every gain (325 mm)."""
     t, q_ref, qd_ref, p_ref, force = step_reference()
-    errors = [np.linalg.norm(hu.fk(pd_run(kp, t, q_ref, qd_ref, force)[0]) - p_ref, axis=1).max() for kp in (5, 10, 20)]
+    errors = [np.linalg.norm(hu.fk(pd_run(simulate, kp, t, q_ref, qd_ref, force)[0]) - p_ref, axis=1).max()
+              for kp in (5, 10, 20)]
     assert errors[0] > 1.6 * errors[1] > 1.6**2 * errors[2]
 
 
-def test_servo_torque_never_exceeds_its_torque_speed_envelope():
+def test_servo_torque_never_exceeds_its_torque_speed_envelope(simulate):
     """A PD loop stiffer than the 1 kHz loop can hold (notebook 08: unstable above ~34 N m/rad) chatters, and a
     0.3 s step asks the coxa for more than its no-load speed; in both the delivered torque must stay inside
     [-tau_s min(1, 1 + qd/w0)^+, tau_s min(1, 1 - qd/w0)^+] (rounding 1e-15 N m) and reach it (not vacuous).
-    Seen to fail: the speed clip removed from hu.simulate (the stall torque alone) put torques above the envelope;
+    Seen to fail: the speed clip removed from simulate (the stall torque alone) put torques above the envelope;
     the torque clip removed as well, the chattering loop diverged (simulate's ValueError)."""
     for kp, period in ((80.0, 1.0), (10.0, 0.3)):
         t, q_ref, qd_ref, _, force = step_reference(period, periods=2)
-        q, qd, tau = pd_run(kp, t, q_ref, qd_ref, force)
+        q, qd, tau = pd_run(simulate, kp, t, q_ref, qd_ref, force)
         speed = qd[:-1] / hu.SERVO_SPEED_RAD_S
         lo, hi = -hu.SERVO_TORQUE_NM * np.clip(1 + speed, 0, 1), hu.SERVO_TORQUE_NM * np.clip(1 - speed, 0, 1)
         assert np.all(tau >= lo - 1e-15) and np.all(tau <= hi + 1e-15)
         assert np.any(np.isclose(tau, lo, rtol=0, atol=1e-12) | np.isclose(tau, hi, rtol=0, atol=1e-12))
         # and the speed part of the envelope acts: some tick sits on a limit below the stall torque (with the
-        # speed clip removed from hu.simulate this fails, while the stall clip alone keeps the two lines above)
+        # speed clip removed from simulate this fails, while the stall clip alone keeps the two lines above)
         on_speed_limit = (np.isclose(tau, lo, rtol=0, atol=1e-12) & (lo > -hu.SERVO_TORQUE_NM + 1e-9)) | \
                          (np.isclose(tau, hi, rtol=0, atol=1e-12) & (hi < hu.SERVO_TORQUE_NM - 1e-9))
         assert on_speed_limit.any()
 
 
-def test_simulator_agrees_with_pinocchio_aba_loop():
-    """hu.simulate (symbolic M^-1) against the same closed loop written on pin.aba (PD, the servo's envelope, RK4)
-    over 0.7 s of the step: the swing, touch-down at 0.5 s, then the body's share on the foot. The two differ by
-    rounding in qdd (1e-14 relative, test above), which the stable loop keeps near that size (seen: 5e-16); a wrong
-    model term shows at 1e-4 (the smallest solid term over the largest); 1e-9 of the state's scale splits the two.
-    Seen to fail: J_v in mm, not m, for the foot force in hu.simulate: it diverged at touch-down (t = 0.503 s)."""
+def test_simulator_agrees_with_pinocchio_aba_loop(simulate):
+    """simulate (notebook 08: symbolic M^-1) against the same closed loop written on pin.aba (PD, the servo's
+    envelope, RK4) over 0.7 s of the step: the swing, touch-down at 0.5 s, then the body's share on the foot. The
+    two differ by rounding in qdd (1e-14 relative, test above), which the stable loop keeps near that size (seen:
+    5e-16); a wrong model term shows at 1e-4 (the smallest solid term over the largest); 1e-9 of the state's scale
+    splits the two.
+    Seen to fail: J_v in mm, not m, for the foot force in simulate: it diverged at touch-down (t = 0.503 s)."""
     model, foot = hu.pinocchio_model()
     data = model.createData()
     t, q_ref, qd_ref, _, force = step_reference()
     t, force = t[:701], force[:700]
     assert not force[:500].any() and force[500:].any()                   # both phases
     command = pd_command(10.0, q_ref, qd_ref)
-    q_hu, qd_hu, tau_hu = hu.simulate(q_ref[0], qd_ref[0], t, command, foot_force=force)
+    q_hu, qd_hu, tau_hu = simulate(q_ref[0], qd_ref[0], t, command, foot_force=force)
     x, scale = np.r_[q_hu[0], qd_hu[0]], np.repeat([np.abs(q_hu).max(), np.abs(qd_hu).max()], 3)   # rad, rad/s
 
     def rate(x, tau, F):
@@ -266,11 +287,6 @@ def test_simulator_agrees_with_pinocchio_aba_loop():
     (lambda: hu.dynamics([0.0, np.nan, 1.0], [0.0, 0.0, 0.0]), "q"),
     (lambda: hu.dynamics([0.0, 0.0, 1.0], [0.0, np.inf, 0.0]), "qd"),
     (lambda: hu.dynamics([0.0, 0.0], [0.0, 0.0]), "shape"),
-    (lambda: hu.simulate([0.0, np.nan, 1.0], [0, 0, 0], [0.0, 1e-3], lambda k, q, qd: np.zeros(3)), "q0"),
-    (lambda: hu.simulate([0.0, 0.0, 1.0], [0, 0, 0], [0.0, 1e-3], lambda k, q, qd: [np.nan, 0, 0]), "command"),
-    (lambda: hu.simulate([0.0, 0.0, 1.0], [0, 0, 0], [0.0, 1e-3, 5e-4], lambda k, q, qd: np.zeros(3)), "increasing"),
-    (lambda: hu.simulate([0.0, 0.0, 1.0], [0, 0, 0], [0.0, 1e-3], lambda k, q, qd: np.zeros(3),
-                         foot_force=np.zeros((2, 3))), "foot_force"),
     (lambda: hu.dynamics([0, 0, 1], [0, 0, 0], solids=[(-0.1, [0, 0, 0], np.eye(3) * 1e-5)] * 3), "mass"),
     (lambda: hu.dynamics([0, 0, 1], [0, 0, 0], solids=[(0.1, [0, 0, 0], np.diag([1e-5, 1e-5, -1e-6]))] * 3),
      "positive definite"),
@@ -281,9 +297,8 @@ def test_simulator_agrees_with_pinocchio_aba_loop():
     (lambda: hu.symbolic_dynamics(solids="symbolc"), "'symbolic'"),
     (lambda: hu.servo_limits([0.0, np.nan]), "qd"),
     (lambda: hu.servo_limits("fast"), "real numbers"),
-], ids=["nan-q", "inf-qd", "wrong-shape", "nan-q0", "nan-command", "t-not-increasing", "foot-force-shape",
-        "negative-mass", "inertia-not-positive", "inertia-asymmetric", "nan-com", "two-solids", "misspelt-symbolic",
-        "nan-servo-speed", "text-servo-speed"])
+], ids=["nan-q", "inf-qd", "wrong-shape", "negative-mass", "inertia-not-positive", "inertia-asymmetric", "nan-com",
+        "two-solids", "misspelt-symbolic", "nan-servo-speed", "text-servo-speed"])
 def test_bad_input_gets_a_clear_value_error(call, message):
     """Seen to fail: with the eigenvalue check removed from hu._solids the negative principal moment went through (no
     error); with the mass check removed, the negative mass."""
@@ -291,12 +306,59 @@ def test_bad_input_gets_a_clear_value_error(call, message):
         call()
 
 
-def test_a_diverging_simulation_is_refused_not_returned_as_nan():
+ZERO = lambda k, q, qd: np.zeros(3)        # noqa: E731 (servos off, N m)
+RUN = dict(q0=[0.0, 0.0, 1.0], qd0=[0.0, 0.0, 0.0], t=[0.0, 1e-3], command=ZERO)   # rad, rad/s, s: one tick
+
+
+def case(name, kind, message, **changed):
+    return pytest.param(kind, message, {**RUN, **changed}, id=name)
+
+
+V, T = ValueError, TypeError
+NAN_TORQUE, TWO_TORQUES = (lambda k, q, qd: [np.nan, 0, 0]), (lambda k, q, qd: [0, 0])      # noqa: E731
+NO_TORQUES = lambda k, q, qd: None                                                             # noqa: E731
+
+
+@pytest.mark.parametrize("kind, message, run", [
+    case("nan-q0", V, "q0 must be finite (rad) and |q0| <= 1e+06; got q0[1] = nan", q0=[0.0, np.nan, 1.0]),
+    case("huge-q0", V, "q0 must be finite (rad) and |q0| <= 1e+06; got q0[0] = 1000000000.0", q0=[1e9, 0, 0]),
+    case("q0-2-qd0-4", V, "q0 must have shape (3,); got shape (2,)", q0=[0.0, 0.0], qd0=[0.0, 0.0, 0.0, 0.0]),
+    case("text-q0", T, "q0 must be real numbers (rad); got 'abc'", q0="abc"),
+    case("strings-q0", T, "q0 must be real numbers (rad); got ['0', '0', '1']", q0=["0", "0", "1"]),
+    case("qd0-shape", V, "qd0 must have shape (3,); got shape (4,)", qd0=[0.0, 0.0, 0.0, 0.0]),
+    case("inf-qd0", V, "qd0 must be finite (rad/s) and |qd0| <= 1e+06; got qd0[2] = -inf", qd0=[0, 0, -np.inf]),
+    case("scalar-t", V, "t must have shape (N,); got shape ()", t=0.5),
+    case("2d-t", V, "t must have shape (N,); got shape (1, 2)", t=[[0.0, 1e-3]]),
+    case("inf-t", V, "t must be finite (s) and |t| <= 1e+06; got t[1] = inf", t=[0.0, np.inf]),
+    case("one-time", V, "t (s) must hold at least 2 times; got 1", t=[0.0]),
+    case("t-not-increasing", V, "t must be strictly increasing; t[1] = 0.001 s, t[2] = 0.0005 s", t=[0.0, 1e-3, 5e-4]),
+    case("command-not-callable", T, "command must be a function (k, q, qd) -> 3 torques (N m); got 3 (int)",
+         command=3),
+    case("nan-command", V, "command(0, q, qd) must be finite (N m)", command=NAN_TORQUE),
+    case("command-shape", V, "command(0, q, qd) must have shape (3,); got shape (2,)", command=TWO_TORQUES),
+    case("command-none", T, "command(0, q, qd) must be real numbers (N m); got None", command=NO_TORQUES),
+    case("foot-force-shape", V, "foot_force must have shape (1, 3); got shape (2, 3)", foot_force=np.zeros((2, 3))),
+    case("nan-foot-force", V, "foot_force must be finite (N) and |foot_force| <= 1e+06; got foot_force[0, 2] = nan",
+         foot_force=[[0.0, 0.0, np.nan]]),
+])
+def test_bad_input_to_simulate_gets_an_error_naming_the_problem(simulate, kind, message, run):
+    """Each parameter checked on its own, before anything runs: the message starts with "simulate:" (the function
+    the student called, not one it calls) and names the parameter, what was given and what is allowed, as the
+    helper's former simulate did. Seen to fail, all 18, before notebook 08 checked each parameter on its own:
+    q0 = [0, 0] with qd0 = [0, 0, 0, 0] and q0 = ["0", "0", "1"] ran without an error; t = 0.5 gave "len() of
+    unsized object"; t = [0, inf] and |q0| = 1e9 were reported as a diverged state; q0 = "abc" gave np.r_'s
+    "unknown special directive"; t of shape (1, 2) was called "not increasing"; command = 3 gave "'int' object is
+    not callable"."""
+    with pytest.raises(kind, match="^" + re.escape(f"simulate: {message}")):
+        simulate(**run)
+
+
+def test_a_diverging_simulation_is_refused_not_returned_as_nan(simulate):
     """An unbounded command torque cannot diverge (the servo clips it), so divergence needs a bad step: 2 s steps
-    of the falling leg leave every bound. Seen to fail: without the check, hu.simulate raised nothing and returned
-    non-finite states."""
+    of the falling leg leave every bound. Seen to fail: without the check, the helper's former simulate returned
+    non-finite states; notebook 08's passed its NaN speeds on to hu.servo_limits, whose error names no divergence."""
     with pytest.raises(ValueError, match="diverged"):
-        hu.simulate([0.0, 0.3, 0.6], [0.0, 0.0, 0.0], np.arange(200) * 2.0, lambda k, q, qd: np.zeros(3))
+        simulate([0.0, 0.3, 0.6], [0.0, 0.0, 0.0], np.arange(200) * 2.0, ZERO)
 
 
 def test_exported_dynamics_scene_draws_both_legs_and_plays_with_no_network(browser, empty_scene):

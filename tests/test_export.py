@@ -1,7 +1,7 @@
 """The code that notebook 03 exports (LaTeX, NumPy, MATLAB) is the code that is tested.
 
-The MATLAB Function block is run by GNU Octave and must give the same joint
-rates as NumPy's pseudo-inverse of ``hu.jacobian``; the notebook's stored
+The MATLAB Function block (written in notebook 03's cells tagged "definitions", loaded here) is run by GNU
+Octave and must give the same joint rates as NumPy's pseudo-inverse of ``hu.jacobian``; the notebook's stored
 output must contain exactly that block; the LaTeX must parse back to the
 sympy result and the NumPy source must evaluate to ``hu.jacobian`` / ``hu.frames``.
 """
@@ -21,10 +21,18 @@ from sympy.parsing.sympy_parser import (implicit_multiplication_application, par
 import hexleg_utils as hu
 import test_own_leg
 from conftest import require_tool
+from notebook_definitions import definitions
 
 NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "03-jacobian.ipynb"
 OTHER_LEG = hu.DHTable(a=(30.0, 80.0, 120.0), alpha=(-math.pi / 2, 0.0, 0.0), d=(15.0, 0.0, 0.0))
 OWN_LEG = hu.use_leg(test_own_leg.OWN_LEG)     # Craig's convention, d1, joint offsets, a signed tibia
+
+
+@pytest.fixture(scope="module")
+def matlab_function_block():
+    """Notebook 03's MATLAB Function block writer, from its cells tagged "definitions" (a broken cell errors the
+    tests that use it, not the whole run)."""
+    return definitions(NOTEBOOK, "matlab_function_block")["matlab_function_block"]
 
 
 def run_octave(tmp_path, files, script):
@@ -45,14 +53,15 @@ def numbers(text, shape):
 
 
 @pytest.mark.parametrize("table", [hu.LEG, OTHER_LEG, OWN_LEG], ids=["LEG", "other-leg-with-d1", "own-leg-modified"])
-def test_matlab_function_block_in_octave_matches_numpy_pinv_at_random_inputs(tmp_path, rng_seed, table):
+def test_matlab_function_block_in_octave_matches_numpy_pinv_at_random_inputs(matlab_function_block, tmp_path, rng_seed,
+                                                                             table):
     rng = np.random.default_rng(rng_seed)
     n_samples = 50
     q = rng.uniform(-np.pi, np.pi, (n_samples, 3))           # rad
     v = rng.uniform(-100.0, 100.0, (n_samples, 3))           # mm/s, foot velocity in frame 0
     u = np.hstack([q, v])
     np.savetxt(tmp_path / "u.txt", u, fmt="%.17g")
-    out = run_octave(tmp_path, {"fcn.m": hu.matlab_function_block(table)}, "\n".join([
+    out = run_octave(tmp_path, {"fcn.m": matlab_function_block(table)}, "\n".join([
         "U = load('u.txt');",
         "for k = 1:rows(U)",
         "  fprintf('%.17g %.17g %.17g\\n', fcn(U(k, :)));",
@@ -101,12 +110,12 @@ def stored_outputs(notebook):
 
 
 @pytest.mark.parametrize("exported", [
-    hu.matlab_function_block,
-    lambda: hu.numpy_code(hu.symbolic_jacobian(), "jacobian_leg"),
+    lambda block: block(),
+    lambda block: hu.numpy_code(hu.symbolic_jacobian(), "jacobian_leg"),
 ], ids=["matlab-block", "numpy-jacobian_leg"])
-def test_notebook_prints_exactly_the_tested_code(exported):
+def test_notebook_prints_exactly_the_tested_code(matlab_function_block, exported):
     # print() adds one newline; the whole printed output is the code, nothing else.
-    assert exported() + "\n" in stored_outputs(NOTEBOOK)
+    assert exported(matlab_function_block) + "\n" in stored_outputs(NOTEBOOK)
 
 
 def read_latex_matrix(body):
@@ -162,12 +171,24 @@ def test_numpy_export_evaluates_to_jacobian_and_frames(rng_seed):
         np.testing.assert_allclose(namespace["foot_pose_own"](*q), hu.frames(q, OWN_LEG)[-1], rtol=0, atol=1e-11)
 
 
-def test_exports_take_the_link_lengths_from_the_table():
-    block = hu.matlab_function_block(OTHER_LEG)
+def test_exports_take_the_link_lengths_from_the_table(matlab_function_block):
+    block = matlab_function_block(OTHER_LEG)
     assert "a1 = 30; a2 = 80; a3 = 120; d1 = 15;" in block.splitlines()
-    assert "a1 = 40; a2 = 110; a3 = -95; d1 = 25;" in hu.matlab_function_block(OWN_LEG).splitlines()   # Craig's a_i
+    assert "a1 = 40; a2 = 110; a3 = -95; d1 = 25;" in matlab_function_block(OWN_LEG).splitlines()   # Craig's a_i
     assert "def jacobian_leg(q1, q2, q3, a1=50, a2=100, a3=100):" in \
         hu.numpy_code(hu.symbolic_jacobian(), "jacobian_leg")
+
+
+def test_table_lengths_read_back_exactly_and_print_as_the_table_does(matlab_function_block):
+    """Seen to fail: with the int() for whole lengths dropped (the block then reads "a1 = 30.0; ...", the test
+    above fails too), and with each length rounded to 6 characters (0.1 + 0.2 no longer reads back)."""
+    odd = hu.DHTable(a=(0.1 + 0.2, 2.5), alpha=(0.3, 0.0), d=(1e6, 0.0))
+    lengths = hu.table_lengths(odd)
+    assert {str(s): repr(v) for s, v in lengths.items()} == {"a1": "0.30000000000000004", "a2": "2.5", "d1": "1000000"}
+    assert all(float(repr(v)) == v for v in lengths.values())
+    assert {str(s) for s in hu.table_lengths(OWN_LEG)} == {"a1", "a2", "a3", "d1"}   # Craig: a_0 = 0 has no symbol
+    with pytest.raises(TypeError, match=r"^matlab_function_block: table must be a DHTable"):   # its own check
+        matlab_function_block(None)
 
 
 def test_exports_reject_bad_input_with_a_clear_message():

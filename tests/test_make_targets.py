@@ -452,7 +452,10 @@ def test_make_lab_starts_quietly_and_opens_every_copy_unmodified(classroom, brow
     # nothing leaves the machine (the committed viewer outputs of 06-08 name a kernel's server on 127.0.0.1)
     assert [u for u in requests if not u.startswith((base, "data:", "blob:", "http://127.0.0.1:"))] == []
     assert "Kernel started" in text                       # the notebooks' kernels did start ...
-    server = [line for line in text.splitlines() if not line.startswith((".venv/bin/", "touch "))]   # make's echo
+    # the session, up to the test's Ctrl-C: what the server prints while it stops is not the student's session (when a
+    # kernel is shut down with replies in flight, pyzmq warns "Got events for closed stream", seen once in 5 runs)
+    session = text.split("received signal 15, stopping")[0]
+    server = [line for line in session.splitlines() if not line.startswith((".venv/bin/", "touch "))]   # make's echo
     # no warning at all: the last one, Tornado 6.5's "The websocket_ping_timeout (90000) cannot be longer than the
     # websocket_ping_interval", is answered by the Makefile's ws_ping_timeout (seen to fail without it)
     noisy = [line for line in server if re.search(r"WARNING|\[W |\[E |pypi|news|Checking for|npm", line)]

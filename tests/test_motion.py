@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import hexleg_utils as hu
+from test_own_leg import OWN_LEG
 
 EPS = np.finfo(float).eps
 
@@ -496,3 +497,33 @@ def test_dls_damping_is_the_same_for_the_leg_in_either_convention_and_sign():
                           tool=(100.0, 0.0))
     q = np.array([[0.0, 0.0, 0.0], [0.2, 0.3, 0.02], [0.1, -0.4, 0.3], [0.0, 0.0, math.pi / 2]])   # rad
     np.testing.assert_allclose(hu.dls_damping(q, table=modified), hu.dls_damping(q), rtol=0, atol=1e-11)
+
+
+def test_leg_step_takes_the_legs_table_to_the_ik_start_and_to_the_loop():
+    """leg_step(table=...) for another leg (tests/test_own_leg.py's: Craig's convention, d1, offsets, a signed
+    tibia) follows its path through that leg's fk and starts on that leg's ik; RK4 at 1 ms is within 1e-9 of the
+    closed form, as for the seed. With the knee's offset pi - 0.3 (not 0.3 - pi), hu.ik's q3 lies a whole turn
+    below the servo window and leg_step turns it back: the same foot path, q3 larger by 2 pi - (2 pi - 0.6). Without a
+    center it refuses (the default is the seed's neutral foot). Seen to fail: with table passed to ik only, the
+    loop integrated the seed's Jacobian and the foot left the path by millimetres (or a joint its limit); without
+    the whole-turn shift the knee variant stopped on "joint 3 leaves its limit at the start"; without the check
+    leg_step(table=own) stepped around the seed's (150, 0, -100) mm."""
+    own = hu.use_leg(OWN_LEG)
+    a_std = (own.a[1], own.a[2], own.tool[0])                          # mm: Craig's rows, standard names
+    reach = abs(a_std[1]) + abs(a_std[2])                             # mm, the leg's full reach from joint 2
+    k = reach / (hu.LEG.a[1] + hu.LEG.a[2])                           # notebook 05's rule (section 2)
+    center = np.array([abs(a_std[0]) + reach / 2, 0.0, own.d[0] - reach / 2])   # mm
+    path = dict(center=center, step_length=k * hu.STEP["step_length"], step_height=k * hu.STEP["step_height"])
+    t, q, p = hu.leg_step(table=own, **path)
+    np.testing.assert_allclose(q[0], hu.ik(p[0], own), rtol=0, atol=1e-15)
+    assert np.abs(hu.fk(q, own) - p).max() < 1e-9                     # mm
+    assert np.abs(q - hu.ik(p, own)).max() < 1e-9                     # rad
+    knee = hu.use_leg({**OWN_LEG, "offset": OWN_LEG["offset"][:2] + [math.pi - 0.3]})
+    t_k, q_k, p_k = hu.leg_step(table=knee, **path)
+    np.testing.assert_allclose(p_k, p, rtol=0, atol=1e-9)                       # the same foot path
+    shift = 2 * math.pi - (knee.offset[2] - own.offset[2])           # rad: the same theta3, a turn up
+    # both runs within 1e-9 rad of their closed forms, which differ by exactly the shift
+    np.testing.assert_allclose(q_k - q, np.broadcast_to([0.0, 0.0, shift], q.shape), rtol=0, atol=2e-9)
+    assert np.all((q_k >= hu.JOINT_LIMITS[:, 0]) & (q_k <= hu.JOINT_LIMITS[:, 1]))
+    with pytest.raises(ValueError, match=r"^leg_step: a table other than LEG needs center="):
+        hu.leg_step(table=own, step_length=10.0)

@@ -4,7 +4,9 @@ Each of the five notebooks takes its leg from one cell tagged ``parameters`` (``
 ``hu.LEG``). Here that cell is replaced by ``OWN_LEG``, the README's "Your own leg" example, and the notebook runs top
 to bottom in a fresh kernel with nbclient (as papermill would): the notebook's own asserts are the checks, so every
 cell must run. Cells about the seed's own numbers (its typos, its a2 = a3 workspace, its Figures 8 and 9) start
-with ``%%seed_leg`` and say so; they are skipped for another leg, and this test counts that they were.
+with ``%%seed_leg`` and say so; they are skipped for another leg, and this test counts that they were. What teaches
+something general must run for this leg: in 05 the RK4 loop, the ode45 loop, the step (``hu.leg_step(table=...)``)
+and the damping and gain sliders (GENERAL).
 
 OWN_LEG differs from the seed's leg in every way issue 13 names: Craig's modified convention, a hip offset d1, joint
 offsets (servo zeros that are not the DH zeros) and a signed length (the tibia, a3 < 0, points along -x3).
@@ -23,6 +25,7 @@ OWN_LEG = {"a": [0.0, 40.0, 110.0], "alpha": [0.0, -math.pi / 2, 0.0], "d": [25.
            "offset": [0.1, -0.2, 0.3 - math.pi], "convention": "modified", "tool": [-95.0, 0.0]}
 NOTEBOOKS = ["01-dh-table", "02-forward-kinematics", "03-jacobian", "04-pinocchio-crosscheck", "05-resolved-rate-step"]
 SKIPPED = "(a cell about the seed's leg: skipped for this leg)"
+GENERAL = {"05-resolved-rate-step": ("resolved_rate_rk4(", "def ode45(", "hu.leg_step(", "interact(")}
 
 
 def test_own_leg_is_what_the_issue_asks_for():
@@ -51,3 +54,5 @@ def test_notebook_runs_for_another_leg(name):
         assert "".join(o.text for o in cell.outputs) == SKIPPED + "\n", cell.source[:80]
     general = [c for c in nb.cells if c.cell_type == "code" and c not in seed_cells]
     assert len(general) >= 3                           # the leg, its table and more ran for this leg
+    for needle in GENERAL.get(name, ()):
+        assert any(needle in c.source for c in general), f"{name}: no cell with {needle!r} runs for this leg"

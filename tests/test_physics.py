@@ -5,7 +5,6 @@ The model builders, the force split and the simulation are lesson code: they liv
 the notebook teaches (no copy in the helper, which is over its line budget).
 """
 
-import json
 import math
 import pathlib
 
@@ -13,6 +12,7 @@ import numpy as np
 import pytest
 
 import hexleg_utils as hu
+from notebook_definitions import definitions
 
 NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "09-hexapod-physics.ipynb"
 
@@ -20,11 +20,7 @@ NOTEBOOK = pathlib.Path(__file__).resolve().parents[1] / "notebooks" / "09-hexap
 @pytest.fixture(scope="module")
 def nb():
     """Notebook 09's definition cells run in one namespace, with the robot built: model, data, feet, mj, MASS."""
-    ns = {}
-    for cell in json.loads(NOTEBOOK.read_text(encoding="utf-8"))["cells"]:
-        if cell["cell_type"] == "code" and "definitions" in cell.get("metadata", {}).get("tags", []):
-            source = "".join(cell["source"])
-            exec("\n".join(line for line in source.splitlines() if not line.startswith("%")), ns)
+    ns = definitions(NOTEBOOK, "hexapod_model", "hexapod_mjcf", "mujoco", "pin")
     ns["model"], ns["feet"] = ns["hexapod_model"]()
     ns["data"] = ns["model"].createData()
     ns["mj"] = ns["mujoco"].MjModel.from_xml_string(ns["hexapod_mjcf"](ns["model"], ns["feet"]))

@@ -1,4 +1,5 @@
-"""The leg as a Pinocchio model and a URDF (hexleg_utils Pinocchio section, notebook 04).
+"""The leg as a Pinocchio model and a URDF (hexleg_utils Pinocchio section; the URDF writer is notebook 04's
+cells tagged "definitions", loaded here).
 
 Pinocchio is the second, independent way to compute the kinematics: it composes SE(3)
 placements in C++, the helper evaluates lambdified sympy products. Agreement for random
@@ -13,6 +14,15 @@ import pinocchio as pin
 import pytest
 
 import hexleg_utils as hu
+from notebook_definitions import definitions
+
+
+@pytest.fixture(scope="module")
+def to_urdf():
+    """Notebook 04's URDF writer, from its cells tagged "definitions" (a broken cell errors the tests that use it,
+    not the whole run)."""
+    return definitions("04-pinocchio-crosscheck", "to_urdf")["to_urdf"]
+
 
 # Both sides are double-precision products of at most 4 rotations with lengths <= ~600 mm:
 # rounding is ~1e-13 mm (seen: < 1e-12). 1e-9 mm leaves three orders of margin and is still a
@@ -149,10 +159,10 @@ def test_link_inertias_equal_outer_minus_inner_cylinder(tables):   # standard ta
 
 
 @pytest.mark.parametrize("which", [0, 1, 2, 3, 4])   # the seed's leg, standard and modified tables
-def test_urdf_round_trip_gives_same_kinematics_and_inertias(tables, which, rng_seed):
+def test_urdf_round_trip_gives_same_kinematics_and_inertias(to_urdf, tables, which, rng_seed):
     table = tables[which]
     model, foot = hu.pinocchio_model(table)
-    parsed = pin.buildModelFromXML(hu.to_urdf(table))
+    parsed = pin.buildModelFromXML(to_urdf(table))
     assert parsed.nq == model.nq == table.n
     assert [parsed.names[j] for j in range(parsed.njoints)] == [model.names[j] for j in range(model.njoints)]
     for j in range(1, model.njoints):
@@ -173,8 +183,8 @@ def test_urdf_round_trip_gives_same_kinematics_and_inertias(tables, which, rng_s
                                    pin.computeGeneralizedGravity(model, d1, q), rtol=0, atol=1e-12)
 
 
-def test_urdf_is_well_formed_xml_with_a_chain_ending_in_foot():
-    root = ET.fromstring(hu.to_urdf())
+def test_urdf_is_well_formed_xml_with_a_chain_ending_in_foot(to_urdf):
+    root = ET.fromstring(to_urdf())
     assert root.tag == "robot" and root.get("name") == "hexleg"
     links = [el.get("name") for el in root.findall("link")]
     assert links == ["hip", "coxa", "femur", "tibia", "foot"]
@@ -194,19 +204,21 @@ def test_urdf_is_well_formed_xml_with_a_chain_ending_in_foot():
                                    next(s for s in hu.LINK_SOLIDS if s.name == link.get("name")).rgba)
 
 
-def test_bad_tables_get_clear_errors():
+def test_bad_tables_get_clear_errors(to_urdf):
     with pytest.raises(ValueError, match=r"row 2 has a = d = 0.*has no length for its tube"):
         hu.pinocchio_model(hu.DHTable(a=(50, 0, 100), alpha=(0, 0, 0)))
     with pytest.raises(ValueError, match=r"row 1 has a = d = 0"):
-        hu.to_urdf(hu.DHTable(a=(0,), alpha=(0.5,)))
+        to_urdf(hu.DHTable(a=(0,), alpha=(0.5,)))
     with pytest.raises(ValueError, match=r"row 1 has a = d = 0"):
-        hu.to_urdf(hu.DHTable(a=(0, 10), alpha=(0, 0)))
+        to_urdf(hu.DHTable(a=(0, 10), alpha=(0, 0)))
     with pytest.raises(ValueError, match=r"table must be a DHTable .*got \(50, 100, 100\) \(tuple\)"):
         hu.pinocchio_model((50, 100, 100))
     with pytest.raises(ValueError, match="must be finite"):
         hu.pinocchio_model(hu.DHTable(a=(50, float("nan")), alpha=(0, 0)))
     with pytest.raises(ValueError, match=r"a_1 = d_2 = 0, so link .link1. has no length"):   # Craig: a_1, d_2
-        hu.to_urdf(hu.DHTable(a=(0, 0), alpha=(0, 0), d=(10, 0), convention="modified", tool=(50, 0)))
+        to_urdf(hu.DHTable(a=(0, 0), alpha=(0, 0), d=(10, 0), convention="modified", tool=(50, 0)))
+    with pytest.raises(TypeError, match=r"^to_urdf: table must be a DHTable .*got 3 \(int\)$"):
+        to_urdf(3)                                 # its own check, naming the function the student called
 
 
 def test_zero_a_with_offset_d_is_a_valid_link():

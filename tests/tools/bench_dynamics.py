@@ -17,6 +17,7 @@ sys.path.insert(0, str(ROOT))
 
 import hexleg_utils as hu  # noqa: E402
 from bench import best, run_python  # noqa: E402
+from notebook_definitions import definitions  # noqa: E402
 
 COLD = """
 import time
@@ -92,10 +93,11 @@ def rows():
     q0 = hu.ik(hu.STANCE_FOOT)
     kp, kd = 10.0, 2 * np.sqrt(10.0 * np.diag(hu.dynamics(q0, np.zeros(3))[0]))
     force = np.tile([0.0, 0.0, hu.HEXAPOD_BODY_KG * 9.81 / 3], (2000, 1))   # N: the body's share on the foot
-    hu.simulate(q0, np.zeros(3), t[:3], lambda k, q_, qd_: np.zeros(3))
-    t_free = best(lambda: hu.simulate(q0, np.zeros(3), t, lambda k, q_, qd_: np.zeros(3)))
-    t_pd = best(lambda: hu.simulate(q0, np.zeros(3), t, lambda k, q_, qd_: kp * (q0 - q_) - kd * qd_, foot_force=force))
-    out.append(("simulate(), 2 s at 1 kHz, RK4 (target <= 0.5 s)",
+    simulate = definitions("08-leg-dynamics")["simulate"]               # notebook 08's, its "definitions" cells
+    simulate(q0, np.zeros(3), t[:3], lambda k, q_, qd_: np.zeros(3))
+    t_free = best(lambda: simulate(q0, np.zeros(3), t, lambda k, q_, qd_: np.zeros(3)))
+    t_pd = best(lambda: simulate(q0, np.zeros(3), t, lambda k, q_, qd_: kp * (q0 - q_) - kd * qd_, foot_force=force))
+    out.append(("simulate() of notebook 08, 2 s at 1 kHz, RK4 (target <= 0.5 s)",
                 f"servos off {t_free * 1e3:.0f} ms; PD servos holding the body's share on the foot "
                 f"{t_pd * 1e3:.0f} ms"))
     return out

@@ -6,7 +6,6 @@ MuJoCo at 1 kHz with the servo loop <= 10 s; notebook 09 under nbval <= 30 s. Th
 Nothing here asserts a time. Run alone: `.venv/bin/python tests/tools/bench_physics.py`.
 """
 
-import json
 import os
 import subprocess
 import sys
@@ -18,15 +17,13 @@ sys.path.insert(0, str(ROOT))
 
 import hexleg_utils as hu  # noqa: E402
 from bench import best  # noqa: E402
+from notebook_definitions import definitions  # noqa: E402
 
 NOTEBOOK = ROOT / "notebooks" / "09-hexapod-physics.ipynb"
 
 
-def definitions():
-    ns = {}
-    for cell in json.loads(NOTEBOOK.read_text(encoding="utf-8"))["cells"]:
-        if cell["cell_type"] == "code" and "definitions" in cell.get("metadata", {}).get("tags", []):
-            exec("\n".join(line for line in "".join(cell["source"]).splitlines() if not line.startswith("%")), ns)
+def robot():
+    ns = definitions(NOTEBOOK)
     ns["model"], ns["feet"] = ns["hexapod_model"]()
     ns["data"] = ns["model"].createData()
     ns["mj"] = ns["mujoco"].MjModel.from_xml_string(ns["hexapod_mjcf"](ns["model"], ns["feet"]))
@@ -34,7 +31,7 @@ def definitions():
 
 
 def rows():
-    ns = definitions()
+    ns = robot()
     gait = hu.tripod_gait(cycles=10)
 
     def inverse_dynamics():

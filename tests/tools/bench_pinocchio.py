@@ -17,6 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import hexleg_utils as hu  # noqa: E402
 from bench import best  # noqa: E402
+from notebook_definitions import definitions  # noqa: E402
 
 N_HELPER = 10**6
 N_PIN = 10**4
@@ -45,14 +46,15 @@ def rows():
     t_frame = best(frame_jacobian) / N_PIN
     t_joint = best(joint_jacobians) / N_PIN
     t_model = best(lambda: hu.pinocchio_model(), repeat=5)
-    t_urdf = best(lambda: pin.buildModelFromXML(hu.to_urdf()), repeat=5)
+    to_urdf = definitions("04-pinocchio-crosscheck")["to_urdf"]        # notebook 04's URDF writer
+    t_urdf = best(lambda: pin.buildModelFromXML(to_urdf()), repeat=5)
     return [
         ("foot Jacobian, helper vs Pinocchio (same run; helper: one hu.jacobian() call on 10^6 configurations; "
          "Pinocchio: Python loop, per call, over 10^4 of them)",
          f"hu.jacobian {t_hu * 1e9:.0f} ns/config; pin.computeFrameJacobian {t_frame * 1e9:.0f} ns/call "
          f"({t_frame / t_hu:.0f}x the helper); pin.computeJointJacobians + getFrameJacobian "
          f"{t_joint * 1e9:.0f} ns/call ({t_joint / t_hu:.0f}x)"),
-        ("hu.pinocchio_model() build / pin.buildModelFromXML(hu.to_urdf())",
+        ("hu.pinocchio_model() build / pin.buildModelFromXML(to_urdf()) (to_urdf: notebook 04)",
          f"{t_model * 1e3:.2f} ms / {t_urdf * 1e3:.2f} ms"),
     ]
 

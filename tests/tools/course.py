@@ -35,6 +35,7 @@ COURSE = (
     "09-hexapod-physics.ipynb",
     "10-velocity-force-and-screws.ipynb",
     "11-numerical-ik.ipynb",
+    "12-appendix-seed-audit.ipynb",
 )
 
 
