@@ -865,9 +865,10 @@ def step_path(t, *, center=STANCE_FOOT, step_length=STEP["step_length"], step_he
     return center + np.stack([along * c, along * s, lift], axis=-1), np.stack([d_along * c, d_along * s, d_lift], -1)
 
 def leg_step(*, periods=1, dt=1e-3, table=LEG, **path):
-    """Notebook 05's step (t (N,) s, q (N, 3) rad, p (N, 3) mm, frame 0) along ``step_path(t, **path)``, t = 0, dt,
-    ..., periods * period: ``resolved_rate`` from ik(p(0), table) (by whole turns into JOINT_LIMITS), jv + rk4, gain
-    1/s; a table other than LEG needs its own ``center``. Notebook 05; animated in 06.
+    """Notebook 05's step (t (N,) s, q (N, 3) rad, p (N, 3) mm, frame 0) along ``step_path(t, **path)``, t = k dt for
+    k = 0 .. round(periods * period / dt): ``resolved_rate`` from ik(p(0), table) (by whole turns into JOINT_LIMITS),
+    jv + rk4, gain 1/s; a table other than LEG needs its own ``center`` (and step_length, step_height scaled to it,
+    as 05 does). Notebook 05; animated in 06.
 
     >>> t, q, p = leg_step()
     >>> t.shape, bool(np.abs(fk(q) - p).max() < 1e-9)

@@ -114,7 +114,10 @@ def test_no_other_cell_rebinds_a_name_a_definitions_cell_defines(path):
         for name in bound_names(python_source(source, f"{path.name} cell {i}")):
             defined.setdefault(name, i)
     tagged = {i for i, _ in definition_cells(path)}
-    to_python = TransformerManager().transform_cell          # IPython's magics and ! lines into calls
+    transform = TransformerManager().transform_cell          # IPython's magics and ! lines into calls
+
+    def to_python(source):                                   # a %%seed_leg cell: the code it runs
+        return transform(source.split("\n", 1)[1] if source.startswith("%%") else source)
     same = {name: module for i, source in definition_cells(path)
             for name, module in imports(python_source(source, f"{path.name} cell {i}")).items()}
     rebound = [f"cell {n} rebinds {name!r} (defined in cell {defined[name]})"
